@@ -1,0 +1,341 @@
+"""One results format for both models (the natural-coordinate FFRF model and the ANCF reference).
+
+A run produces a :class:`RunResult`: the scenario it is a function of, how it ended, and the
+time histories of the output quantities at every stored step. :meth:`RunResult.save` writes a
+run directory:
+
+- ``results.npz``: every array, plus a JSON ``metadata`` entry (scenario, model, status,
+  message, statistics, software versions): self-describing, read back by :func:`load_result`;
+- ``summary.json``: the scalar summary (:meth:`RunResult.summary`), a stable interface;
+- ``contactor.csv``: columns ``t, x, y, z`` (m), every stored step.
+
+:class:`Recorder` collects the histories while a run advances and streams ``contactor.csv``
+line by line (flushed), so that a run killed outright still leaves its contactor path; the
+other files are written by :meth:`RunResult.save` when the run completes, fails or is
+interrupted.
+
+Conventions: global axes with Y the spin axis; X and Z are measured from the spin axis.
+Energies in J, twist in rad, time in s.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import platform
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from settether.scenario import Scenario, scenario_from_dict
+
+__all__ = ["RunResult", "Recorder", "load_result", "software_versions", "STATUSES"]
+
+#: how a run can end
+STATUSES = ("completed", "failed", "interrupted")
+
+#: the per-step histories, name → (unit, columns); columns 0 means a 1-D array
+HISTORIES: dict[str, tuple[str, int]] = {
+    "time": ("s", 0),
+    "contactor_position": ("m", 3),
+    "contactor_velocity": ("m/s", 3),
+    "twist": ("rad", 0),
+    "kinetic_energy": ("J", 0),
+    "elastic_energy": ("J", 0),
+    "dissipated_energy": ("J", 0),
+    "drive_work": ("J", 0),
+    "external_work": ("J", 0),
+    "constraint_residual": ("", 0),
+}
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of Python, this package and the numerical libraries, for provenance."""
+    from importlib import metadata
+
+    versions = {"python": platform.python_version(), "platform": platform.platform()}
+    for dist in ("settether", "numpy", "scipy", "casadi", "sympy"):
+        try:
+            versions[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[dist] = "not installed"
+    return versions
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunResult:
+    """The outcome of one run of either model.
+
+    Arrays have one row per stored step (``output.every``); ``states`` holds the model's
+    coordinates and velocities ``[q, q̇]`` per stored step (model-specific layout, named by
+    ``model``).
+    """
+
+    #: the scenario the run is a function of
+    scenario: Scenario
+    #: "ffrf" or "ancf"
+    model: str
+    #: one of STATUSES
+    status: str
+    #: why the run stopped (empty when completed)
+    message: str
+    #: time reached, s
+    t_reached: float
+    #: time steps taken
+    steps: int
+    #: wall-clock duration, s
+    wall_seconds: float
+    #: stored times, s
+    time: np.ndarray
+    #: contactor centre, global (X, Y, Z), m
+    contactor_position: np.ndarray
+    #: contactor centre velocity, m/s
+    contactor_velocity: np.ndarray
+    #: rotation about the tether axis of the last section relative to the first, rad
+    twist: np.ndarray
+    #: kinetic energy T, J
+    kinetic_energy: np.ndarray
+    #: strain energy U, J
+    elastic_energy: np.ndarray
+    #: energy dissipated by internal damping since t = 0, J
+    dissipated_energy: np.ndarray
+    #: work done by the spin drive on the tether since t = 0, J
+    drive_work: np.ndarray
+    #: work done by the external (drag) force since t = 0, J
+    external_work: np.ndarray
+    #: max |Φ| of the position constraints at each stored step (model units)
+    constraint_residual: np.ndarray
+    #: [q, q̇] per stored step
+    states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    #: times of the centreline snapshots, s
+    snapshot_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: centreline points per snapshot, global, (n_snapshots, n_points, 3), m
+    snapshots: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    #: solver statistics (iterations, factorisations, halvings, …)
+    statistics: Mapping[str, Any] = field(default_factory=dict)
+    #: software versions (see :func:`software_versions`)
+    versions: Mapping[str, str] = field(default_factory=software_versions)
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"status {self.status!r} is not one of {STATUSES}")
+        k = len(self.time)
+        for name, (_, cols) in HISTORIES.items():
+            arr = np.asarray(getattr(self, name), dtype=float)
+            shape = (k, cols) if cols else (k,)
+            if arr.shape != shape:
+                raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
+            object.__setattr__(self, name, arr)
+
+    @property
+    def t_end(self) -> float:
+        """The scenario's end time, s."""
+        return self.scenario.solver.t_end
+
+    @property
+    def total_energy(self) -> np.ndarray:
+        """E = T + U, J."""
+        return self.kinetic_energy + self.elastic_energy
+
+    @property
+    def energy_balance_residual(self) -> np.ndarray:
+        """E(t) + D(t) − E(0) − W_drive(t) − W_ext(t), J: zero for an exact integration."""
+        E = self.total_energy
+        if len(E) == 0:
+            return E
+        return E + self.dissipated_energy - E[0] - self.drive_work - self.external_work
+
+    @property
+    def energy_balance_error(self) -> float:
+        """max |balance residual| relative to the largest energy flow or level in the run."""
+        if len(self.time) == 0:
+            return 0.0
+        scale = max(
+            float(np.max(np.abs(self.total_energy))),
+            float(np.max(np.abs(self.drive_work))),
+            float(np.max(np.abs(self.dissipated_energy))),
+            float(np.max(np.abs(self.external_work))),
+        )
+        if scale == 0.0:
+            return 0.0
+        return float(np.max(np.abs(self.energy_balance_residual))) / scale
+
+    def summary(self) -> dict[str, Any]:
+        """The scalar summary written to ``summary.json`` (a stable interface)."""
+        pos = self.contactor_position
+        axes = ("x", "y", "z")
+        empty = len(self.time) == 0
+        return {
+            "scenario": self.scenario.name,
+            "model": self.model,
+            "status": self.status,
+            "message": self.message,
+            "t_end": self.t_end,
+            "t_reached": self.t_reached,
+            "steps": self.steps,
+            "wall_seconds": self.wall_seconds,
+            "contactor_max_abs": {
+                a: (math.nan if empty else float(np.max(np.abs(pos[:, i]))))
+                for i, a in enumerate(axes)
+            },
+            "contactor_final": {
+                a: (math.nan if empty else float(pos[-1, i])) for i, a in enumerate(axes)
+            },
+            "twist_max_deg": math.nan if empty else float(np.degrees(np.max(np.abs(self.twist)))),
+            "max_constraint_residual": (
+                math.nan if empty else float(np.max(self.constraint_residual))
+            ),
+            "energy_balance_error": self.energy_balance_error,
+            "statistics": dict(self.statistics),
+        }
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``results.npz``, ``summary.json`` and ``contactor.csv`` into ``directory``."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        metadata = {
+            "format": "settether-results/1",
+            "scenario": self.scenario.to_dict(),
+            "model": self.model,
+            "status": self.status,
+            "message": self.message,
+            "t_reached": self.t_reached,
+            "steps": self.steps,
+            "wall_seconds": self.wall_seconds,
+            "statistics": _jsonable(self.statistics),
+            "versions": dict(self.versions),
+            "units": {name: unit for name, (unit, _) in HISTORIES.items()},
+        }
+        arrays = {name: getattr(self, name) for name in HISTORIES}
+        arrays.update(
+            states=self.states, snapshot_times=self.snapshot_times, snapshots=self.snapshots
+        )
+        tmp = out / "results.tmp.npz"
+        np.savez_compressed(tmp, metadata=np.array(json.dumps(metadata)), **arrays)
+        tmp.replace(out / "results.npz")
+        (out / "summary.json").write_text(
+            json.dumps(_jsonable(self.summary()), indent=2, allow_nan=True) + "\n"
+        )
+        with open(out / "contactor.csv", "w", newline="") as fh:
+            _write_contactor_rows(fh, self.time, self.contactor_position, header=True)
+        return out
+
+
+def load_result(path: str | Path) -> RunResult:
+    """Read a run directory (or its ``results.npz``) written by :meth:`RunResult.save`."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.npz"
+    with np.load(p, allow_pickle=False) as data:
+        metadata = json.loads(str(data["metadata"]))
+        arrays = {name: data[name] for name in data.files if name != "metadata"}
+    return RunResult(
+        scenario=scenario_from_dict(metadata["scenario"]),
+        model=metadata["model"],
+        status=metadata["status"],
+        message=metadata["message"],
+        t_reached=metadata["t_reached"],
+        steps=metadata["steps"],
+        wall_seconds=metadata["wall_seconds"],
+        statistics=metadata["statistics"],
+        versions=metadata["versions"],
+        **arrays,
+    )
+
+
+def _write_contactor_rows(
+    fh: IO[str], t: np.ndarray, xyz: np.ndarray, *, header: bool
+) -> None:
+    writer = csv.writer(fh)
+    if header:
+        writer.writerow(["t", "x", "y", "z"])
+    for ti, (x, y, z) in zip(np.atleast_1d(t), np.atleast_2d(xyz), strict=True):
+        writer.writerow([repr(float(ti)), repr(float(x)), repr(float(y)), repr(float(z))])
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return obj
+
+
+class Recorder:
+    """Collects the output quantities of a run step by step.
+
+    Parameters
+    ----------
+    stream_directory
+        If given, ``contactor.csv`` is created there at once and a row is appended (and
+        flushed) at every :meth:`record`, so a killed run still leaves its contactor path.
+    """
+
+    def __init__(self, stream_directory: str | Path | None = None) -> None:
+        self._rows: dict[str, list[Any]] = {name: [] for name in HISTORIES}
+        self._states: list[np.ndarray] = []
+        self._snapshot_times: list[float] = []
+        self._snapshots: list[np.ndarray] = []
+        self._stream: IO[str] | None = None
+        if stream_directory is not None:
+            Path(stream_directory).mkdir(parents=True, exist_ok=True)
+            self._stream = open(Path(stream_directory) / "contactor.csv", "w", newline="")
+            _write_contactor_rows(self._stream, np.zeros(0), np.zeros((0, 3)), header=True)
+            self._stream.flush()
+
+    def __len__(self) -> int:
+        return len(self._rows["time"])
+
+    def record(self, *, state: np.ndarray | None = None, **quantities: Any) -> None:
+        """Store one step: every name of ``HISTORIES`` as a keyword, and optionally the state."""
+        missing = set(HISTORIES) - set(quantities)
+        extra = set(quantities) - set(HISTORIES)
+        if missing or extra:
+            raise KeyError(f"record(): missing {sorted(missing)}, unknown {sorted(extra)}")
+        for name, value in quantities.items():
+            self._rows[name].append(value)
+        if state is not None:
+            self._states.append(np.asarray(state, dtype=float).copy())
+        if self._stream is not None:
+            _write_contactor_rows(
+                self._stream, np.array([quantities["time"]]),
+                np.asarray(quantities["contactor_position"], dtype=float)[None, :], header=False,
+            )
+            self._stream.flush()
+
+    def snapshot(self, t: float, points: np.ndarray) -> None:
+        """Store the centreline (n_points, 3) at time t."""
+        self._snapshot_times.append(float(t))
+        self._snapshots.append(np.asarray(points, dtype=float).copy())
+
+    def close(self) -> None:
+        """Close the contactor stream (idempotent)."""
+        if self._stream is not None:
+            self._stream.close()
+            self._stream = None
+
+    def result(self, **fields_: Any) -> RunResult:
+        """Freeze what was recorded into a :class:`RunResult`; ``fields_`` gives scenario,
+        model, status, message, t_reached, steps, wall_seconds and statistics."""
+        arrays: dict[str, np.ndarray] = {}
+        for name, (_, cols) in HISTORIES.items():
+            rows = self._rows[name]
+            shape = (len(rows), cols) if cols else (len(rows),)
+            arrays[name] = np.asarray(rows, dtype=float).reshape(shape)
+        states = np.asarray(self._states) if self._states else np.zeros((0, 0))
+        snaps = np.asarray(self._snapshots) if self._snapshots else np.zeros((0, 0, 3))
+        return RunResult(
+            states=states,
+            snapshot_times=np.asarray(self._snapshot_times, dtype=float),
+            snapshots=snaps,
+            **arrays,
+            **fields_,
+        )

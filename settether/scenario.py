@@ -1,0 +1,651 @@
+"""Scenarios: every physical and numerical parameter of one run, validated on construction.
+
+A scenario is a frozen tree of dataclasses. Its defaults are the SET of MODEL.md §1 (the
+paper's Cu–Be tether, L = 30 m, plasma contactor, 5 % internal damping); the built-in scenario
+files in ``settether/scenarios/`` override only what differs. Both models (the natural-
+coordinate FFRF model and the ANCF reference) read the same scenario, and a run is a pure
+function of it.
+
+I/O edges only use dicts: :func:`load_scenario` reads TOML (a built-in name or a path),
+:func:`with_overrides` applies ``key=value`` strings (``spin.omega_final=0.1``) and
+:meth:`Scenario.to_dict` gives the nested dict stored with every result. Every invalid input
+raises :class:`ScenarioError`, whose message names the key, the value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "Contactor",
+    "Damping",
+    "Drag",
+    "Ffrf",
+    "Ancf",
+    "InitialDeviation",
+    "Material",
+    "Output",
+    "Scenario",
+    "ScenarioError",
+    "Solver",
+    "Spin",
+    "Tether",
+    "builtin_names",
+    "load_scenario",
+    "with_overrides",
+]
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario: the message names the key, the value and what is allowed."""
+
+
+def _spec(
+    unit: str,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    integer: bool = False,
+    optional: bool = False,
+) -> dict[str, Any]:
+    return {
+        "unit": unit,
+        "gt": gt,
+        "ge": ge,
+        "lt": lt,
+        "le": le,
+        "choices": choices,
+        "integer": integer,
+        "optional": optional,
+    }
+
+
+def _param(default: Any, unit: str, **limits: Any) -> Any:
+    """A dataclass field carrying its unit and allowed range in ``metadata``."""
+    return field(default=default, metadata=_spec(unit, **limits))
+
+
+def _range_text(meta: Mapping[str, Any]) -> str:
+    if meta["choices"] is not None:
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    parts = []
+    if meta["gt"] is not None:
+        parts.append(f"> {meta['gt']:g}")
+    if meta["ge"] is not None:
+        parts.append(f">= {meta['ge']:g}")
+    if meta["lt"] is not None:
+        parts.append(f"< {meta['lt']:g}")
+    if meta["le"] is not None:
+        parts.append(f"<= {meta['le']:g}")
+    kind = "an integer" if meta["integer"] else "a number"
+    text = kind + (" " + " and ".join(parts) if parts else "")
+    if meta["unit"]:
+        text += f" ({meta['unit']})"
+    if meta["optional"]:
+        text += ", or omitted"
+    return text
+
+
+def _check_value(key: str, value: Any, meta: Mapping[str, Any]) -> Any:
+    """Validate one leaf; return it normalised (ints as int, numbers as float, lists as tuple)."""
+    allowed = _range_text(meta)
+    if value is None:
+        if meta["optional"]:
+            return None
+        raise ScenarioError(f"{key}: a value is required; allowed: {allowed}")
+    if meta["choices"] is not None:
+        if value not in meta["choices"]:
+            raise ScenarioError(f"{key} = {value!r} is not allowed; allowed: {allowed}")
+        return value
+    if meta["unit"] == "bool":
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{key} = {value!r} must be true or false")
+        return value
+    if meta["unit"] == "text":
+        if not isinstance(value, str):
+            raise ScenarioError(f"{key} = {value!r} must be a string")
+        return value
+    if meta["unit"].startswith("list"):
+        if not isinstance(value, list | tuple) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
+        ):
+            raise ScenarioError(f"{key} = {value!r} must be a list of numbers ({meta['unit']})")
+        if any(v < 0 for v in value):
+            raise ScenarioError(f"{key} = {value!r}: every entry must be >= 0")
+        return tuple(float(v) for v in value)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f"{key} = {value!r} is not a number; allowed: {allowed}")
+    if meta["integer"]:
+        if float(value) != int(value):
+            raise ScenarioError(f"{key} = {value!r} is not an integer; allowed: {allowed}")
+        value = int(value)
+    else:
+        value = float(value)
+    bad = (
+        not math.isfinite(value)
+        or (meta["gt"] is not None and not value > meta["gt"])
+        or (meta["ge"] is not None and not value >= meta["ge"])
+        or (meta["lt"] is not None and not value < meta["lt"])
+        or (meta["le"] is not None and not value <= meta["le"])
+    )
+    if bad:
+        raise ScenarioError(f"{key} = {value!r} is out of range; allowed: {allowed}")
+    return value
+
+
+class _Validated:
+    """Mixin: validate and normalise every field of a frozen dataclass after construction."""
+
+    _section: str = ""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # type: ignore[arg-type]
+            if not f.metadata:
+                continue
+            key = f"{self._section}.{f.name}" if self._section else f.name
+            object.__setattr__(self, f.name, _check_value(key, getattr(self, f.name), f.metadata))
+        self._check()
+
+    def _check(self) -> None:
+        """Cross-field checks of one section (override where needed)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Material(_Validated):
+    """The tether's material and cross-section (MODEL.md §1, paper §4)."""
+
+    _section = "tether.material"
+    #: bending stiffness for deflection along the section axis u, N·m²
+    EI_x: float = _param(38.0, "N m^2", gt=0)
+    #: bending stiffness for deflection along the section axis w, N·m²
+    EI_z: float = _param(21.0, "N m^2", gt=0)
+    #: cross-section area, m²
+    area: float = _param(4.16e-6, "m^2", gt=0)
+    #: Young's modulus, Pa
+    youngs_modulus: float = _param(132e9, "Pa", gt=0)
+    #: Poisson's ratio, dimensionless
+    poisson_ratio: float = _param(0.3, "", gt=-1.0, lt=0.5)
+    #: density, kg/m³
+    density: float = _param(8245.2, "kg/m^3", gt=0)
+
+    @property
+    def shear_modulus(self) -> float:
+        """G = E / 2(1 + ν), Pa."""
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+    @property
+    def I_x(self) -> float:
+        """Second moment I_x = EI_x / E, m⁴ (paper eq. 6)."""
+        return self.EI_x / self.youngs_modulus
+
+    @property
+    def I_z(self) -> float:
+        """Second moment I_z = EI_z / E, m⁴."""
+        return self.EI_z / self.youngs_modulus
+
+    @property
+    def polar_moment(self) -> float:
+        """J = I_x + I_z, m⁴ (torsion constant and polar second moment of the thin section)."""
+        return self.I_x + self.I_z
+
+    @property
+    def EA(self) -> float:
+        """Axial stiffness, N."""
+        return self.youngs_modulus * self.area
+
+    @property
+    def GJ(self) -> float:
+        """Torsional stiffness G(I_x + I_z), N·m² (paper eq. 6)."""
+        return self.shear_modulus * self.polar_moment
+
+    @property
+    def mass_per_length(self) -> float:
+        """ρA, kg/m."""
+        return self.density * self.area
+
+    @property
+    def rotary_inertia_per_length(self) -> float:
+        """ρJ, polar rotary inertia per unit length, kg·m."""
+        return self.density * self.polar_moment
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tether(_Validated):
+    """Geometry of the tether."""
+
+    _section = "tether"
+    #: length L, m
+    length: float = _param(30.0, "m", gt=0)
+    #: material and section
+    material: Material = field(default_factory=Material)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Contactor(_Validated):
+    """The plasma contactor: a rigid homogeneous disk at the free end, its axis along the
+    tether (MODEL.md §1 and §4)."""
+
+    _section = "contactor"
+    #: mass m, kg
+    mass: float = _param(3.0, "kg", ge=0)
+    #: radius r, m
+    radius: float = _param(0.2, "m", ge=0)
+    #: thickness h, m
+    thickness: float = _param(0.01, "m", ge=0)
+    #: distance c from the tether's tip section to the disk's centre along the tether axis, m;
+    #: omitted: h/2 (the disk's face sits on the tip)
+    offset: float | None = _param(None, "m", ge=0, optional=True)
+
+    @property
+    def centre_offset(self) -> float:
+        """c, m: the offset used (``offset`` or h/2)."""
+        return self.thickness / 2.0 if self.offset is None else self.offset
+
+    @property
+    def second_moments(self) -> tuple[float, float, float]:
+        """Centroidal second moments ∫a² dm, ∫b² dm, ∫c² dm along (u, v, w), kg·m²:
+        m r²/4, m h²/12, m r²/4 (MODEL.md §4: second moments, not moments of inertia)."""
+        radial = self.mass * self.radius**2 / 4.0
+        return (radial, self.mass * self.thickness**2 / 12.0, radial)
+
+    @property
+    def polar_inertia(self) -> float:
+        """Moment of inertia about the tether axis, m r²/2, kg·m²."""
+        return self.mass * self.radius**2 / 2.0
+
+    @property
+    def transverse_inertia(self) -> float:
+        """Centroidal moment of inertia about a diameter, m(3r² + h²)/12, kg·m²."""
+        return self.mass * (3.0 * self.radius**2 + self.thickness**2) / 12.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Spin(_Validated):
+    """The prescribed spin of section 0 about global Y (MODEL.md §1).
+
+    ``smooth``: ω(t) = ω_f/T_r·(t − T_r/2π·sin(2πt/T_r)) for t < T_r (Kane, Ryan & Banerjee,
+    J. Guidance 10, 1987); ``linear``: ω = ω_f t/T_r; ω = ω_f after the ramp.
+    """
+
+    _section = "spin"
+    #: final spin rate ω_f, rad/s
+    omega_final: float = _param(0.1, "rad/s", ge=0)
+    #: ramp time T_r, s
+    ramp_time: float = _param(10.0, "s", gt=0)
+    #: ramp shape
+    profile: str = _param("smooth", "", choices=("smooth", "linear"))
+
+    def angle(self, t: float) -> float:
+        """Spin angle θ(t), rad."""
+        T, w = self.ramp_time, self.omega_final
+        if t >= T:
+            return w * T / 2.0 + w * (t - T)
+        if self.profile == "linear":
+            return w * t * t / (2.0 * T)
+        k = 2.0 * math.pi / T
+        return w / T * (t * t / 2.0 + (math.cos(k * t) - 1.0) / (k * k))
+
+    def rate(self, t: float) -> float:
+        """Spin rate ω(t) = θ̇, rad/s."""
+        T, w = self.ramp_time, self.omega_final
+        if t >= T:
+            return w
+        if self.profile == "linear":
+            return w * t / T
+        k = 2.0 * math.pi / T
+        return w / T * (t - math.sin(k * t) / k)
+
+    def acceleration(self, t: float) -> float:
+        """Spin acceleration θ̈, rad/s²."""
+        T, w = self.ramp_time, self.omega_final
+        if t >= T:
+            return 0.0
+        if self.profile == "linear":
+            return w / T
+        return w / T * (1.0 - math.cos(2.0 * math.pi * t / T))
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitialDeviation(_Validated):
+    """The deployed tether's deviation from the spin axis (MODEL.md §1).
+
+    ``curvature``: a stress-free (residual) uniform curvature in one plane, sized so that the
+    stress-free tip lies ``tip_offset_fraction``·L off the axis, at rest. ``deflection``: a
+    straight stress-free tether, bent elastically into that same arc at t = 0, at rest.
+    ``none``: straight and unstressed.
+    """
+
+    _section = "deviation"
+    #: kind of initial deviation
+    kind: str = _param("curvature", "", choices=("curvature", "deflection", "none"))
+    #: tip offset δ₀/L of the arc, dimensionless
+    tip_offset_fraction: float = _param(0.125, "", ge=0, lt=2.0 / math.pi)
+    #: plane of the arc: the tip is displaced along the root section's u (X) or w (Z) axis
+    plane: str = _param("u", "", choices=("u", "w"))
+
+    def _check(self) -> None:
+        if self.kind != "none" and self.tip_offset_fraction == 0.0:
+            raise ScenarioError(
+                f"deviation.tip_offset_fraction = 0 with deviation.kind = {self.kind!r}: "
+                "use kind = 'none' for a straight tether, or a fraction > 0"
+            )
+
+    def curvature(self, length: float) -> float:
+        """Curvature κ (1/m) of the arc of length L whose tip is δ₀ = fraction·L off the axis:
+        the root of (1 − cos κL)/κ = δ₀ (0 for ``none``)."""
+        if self.kind == "none":
+            return 0.0
+        from scipy.optimize import brentq
+
+        delta = self.tip_offset_fraction * length
+
+        def offset_error(kappa: float) -> float:
+            return (1.0 - math.cos(kappa * length)) / kappa - delta
+
+        # (1 − cos x)/x rises monotonically from 0 at x = κL → 0 to 2/π at x = π/2; the field's
+        # bound (fraction < 2/π) keeps the root on that branch, a quarter circle at most.
+        return brentq(offset_error, 1e-9 / length, math.pi / (2.0 * length))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Drag(_Validated):
+    """The electrodynamic drag, a distributed force rotating about Y (paper eq. 22):
+    f(t) = F·[cos Ωt, 0, sin Ωt] N/m in global axes."""
+
+    _section = "drag"
+    #: whether the drag acts (the paper's published runs: off)
+    enabled: bool = _param(False, "bool")
+    #: magnitude F, N/m
+    force_per_length: float = _param(40e-6, "N/m", ge=0)
+    #: period 2π/Ω of the force's rotation (an orbital period), s
+    period: float = _param(5400.0, "s", gt=0)
+
+    @property
+    def rate(self) -> float:
+        """Ω = 2π/period, rad/s."""
+        return 2.0 * math.pi / self.period
+
+    def force(self, t: float) -> tuple[float, float, float]:
+        """Global force per unit length f(t), N/m (zero when disabled)."""
+        if not self.enabled:
+            return (0.0, 0.0, 0.0)
+        F, phase = self.force_per_length, self.rate * t
+        return (F * math.cos(phase), 0.0, F * math.sin(phase))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Damping(_Validated):
+    """Internal (material) damping (MODEL.md §3, paper eq. 20).
+
+    ``modal``: ratio ξ on every mode of each substructure's modal model (FFRF only);
+    ``kelvin-voigt``: C = βK, the law both models share exactly; ``none``.
+    """
+
+    _section = "damping"
+    #: damping law
+    law: str = _param("modal", "", choices=("modal", "kelvin-voigt", "none"))
+    #: modal damping ratio ξ, dimensionless
+    ratio: float = _param(0.05, "", ge=0, lt=1)
+    #: Kelvin–Voigt retardation time β, s; omitted: β = 2ξ/ω₁ with ω₁ the first analytic
+    #: bending frequency of the clamped tether with the contactor
+    kelvin_voigt_time: float | None = _param(None, "s", ge=0, optional=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Ffrf(_Validated):
+    """Discretisation of the natural-coordinate substructure model (MODEL.md §2–4)."""
+
+    _section = "ffrf"
+    #: number of substructures n
+    substructures: int = _param(6, "", ge=1, le=200, integer=True)
+    #: linear finite elements per substructure for the inertia (eq. 10), m
+    fe_per_substructure: int = _param(10, "", ge=1, le=200, integer=True)
+    #: clamped–clamped bending modes along u per substructure
+    bending_modes_u: int = _param(2, "", ge=0, le=12, integer=True)
+    #: clamped–clamped bending modes along w per substructure
+    bending_modes_w: int = _param(2, "", ge=0, le=12, integer=True)
+    #: fixed–fixed axial modes per substructure
+    axial_modes: int = _param(2, "", ge=0, le=12, integer=True)
+    #: fixed–fixed torsion modes per substructure
+    torsion_modes: int = _param(2, "", ge=0, le=12, integer=True)
+    #: include the section's polar rotary inertia ρJ (MODEL.md §4; the paper neglects it)
+    rotary_inertia: bool = _param(True, "bool")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Ancf(_Validated):
+    """Discretisation of the ANCF reference beam (MODEL.md §7)."""
+
+    _section = "ancf"
+    #: number of beam elements
+    elements: int = _param(16, "", ge=1, le=1000, integer=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Solver(_Validated):
+    """Time span and integrator settings (MODEL.md §5)."""
+
+    _section = "solver"
+    #: end time, s
+    t_end: float = _param(100.0, "s", gt=0)
+    #: time step Δt, s
+    dt: float = _param(0.05, "s", gt=0)
+    #: augmented-Lagrangian penalty factor α (FFRF), in units of the system's mass
+    penalty: float = _param(1e8, "", gt=0)
+    #: Newton tolerance on the position correction (relative to the coordinate scale)
+    tolerance: float = _param(1e-9, "", gt=0, lt=1)
+    #: Newton iteration limit per step
+    max_iterations: int = _param(30, "", ge=1, le=1000, integer=True)
+    #: how many times a failing step may be halved before the run stops
+    max_halvings: int = _param(4, "", ge=0, le=30, integer=True)
+    #: spectral radius at infinity ρ∞ of the ANCF generalized-α integrator
+    rho_infinity: float = _param(0.9, "", ge=0, le=1)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Output(_Validated):
+    """What a run stores."""
+
+    _section = "output"
+    #: store the state and output quantities every this many steps
+    every: int = _param(10, "", ge=1, integer=True)
+    #: times of the tether-shape snapshots, s
+    snapshot_times: tuple[float, ...] = _param((), "list of s")
+    #: centreline stations per substructure (FFRF) or element (ANCF) in the snapshots
+    stations: int = _param(8, "", ge=2, le=200, integer=True)
+
+
+_SECTIONS: dict[str, type] = {
+    "tether": Tether,
+    "contactor": Contactor,
+    "spin": Spin,
+    "deviation": InitialDeviation,
+    "drag": Drag,
+    "damping": Damping,
+    "ffrf": Ffrf,
+    "ancf": Ancf,
+    "solver": Solver,
+    "output": Output,
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario(_Validated):
+    """One run: the physical case, both models' discretisations and the solver settings."""
+
+    #: short identifier (built-in name or file stem)
+    name: str = _param("default", "text")
+    #: one line on what the scenario is
+    description: str = _param("", "text")
+    #: which model runs it: the natural-coordinate substructures or the ANCF reference
+    model: str = _param("ffrf", "", choices=("ffrf", "ancf"))
+    tether: Tether = field(default_factory=Tether)
+    contactor: Contactor = field(default_factory=Contactor)
+    spin: Spin = field(default_factory=Spin)
+    deviation: InitialDeviation = field(default_factory=InitialDeviation)
+    drag: Drag = field(default_factory=Drag)
+    damping: Damping = field(default_factory=Damping)
+    ffrf: Ffrf = field(default_factory=Ffrf)
+    ancf: Ancf = field(default_factory=Ancf)
+    solver: Solver = field(default_factory=Solver)
+    output: Output = field(default_factory=Output)
+
+    def _check(self) -> None:
+        if self.solver.dt > self.solver.t_end:
+            raise ScenarioError(
+                f"solver.dt = {self.solver.dt!r} exceeds solver.t_end = {self.solver.t_end!r}"
+            )
+        if self.damping.law == "modal" and self.model == "ancf":
+            raise ScenarioError(
+                "damping.law = 'modal' is defined for the substructure model only; "
+                "the ANCF model takes 'kelvin-voigt' or 'none'"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as a nested dict of plain values (TOML/JSON-ready; None omitted)."""
+        return _to_dict(self)
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with top-level fields replaced (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+def _to_dict(obj: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            out[f.name] = _to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = list(value)
+        elif value is not None:
+            out[f.name] = value
+    return out
+
+
+def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
+    """Construct dataclass ``cls`` from a nested mapping, naming unknown keys."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"{prefix or 'scenario'} must be a table of keys, not {data!r}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        where = f"[{prefix}]" if prefix else "the top level"
+        raise ScenarioError(
+            f"unknown key {prefix + '.' if prefix else ''}{unknown[0]} in {where}; "
+            f"allowed keys: {', '.join(sorted(k for k in known))}"
+        )
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        f = known[name]
+        key = f"{prefix}.{name}" if prefix else name
+        sub = _nested_type(cls, name)
+        kwargs[name] = _build(sub, value, key) if sub is not None else value
+    return cls(**kwargs)
+
+
+def _nested_type(cls: type, name: str) -> type | None:
+    if cls is Scenario:
+        return _SECTIONS.get(name)
+    if cls is Tether and name == "material":
+        return Material
+    return None
+
+
+def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
+    """Build and validate a scenario from a nested dict (the inverse of ``to_dict``)."""
+    return _build(Scenario, data, "")
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios (``settether/scenarios/*.toml``), sorted, ``quick``
+    first."""
+    names = sorted(
+        p.name[: -len(".toml")]
+        for p in resources.files("settether.scenarios").iterdir()
+        if p.name.endswith(".toml")
+    )
+    return sorted(names, key=lambda n: (n != "quick", n))
+
+
+def _read_toml(text: str, origin: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{origin}: not valid TOML: {exc}") from exc
+
+
+def load_scenario(name_or_path: str | Path = "quick") -> Scenario:
+    """Load a built-in scenario by name, or a TOML file by path.
+
+    Keys a file omits take the defaults of the dataclasses (the paper's SET); ``name`` defaults
+    to the built-in name or the file's stem.
+    """
+    text_name = str(name_or_path)
+    path = Path(text_name)
+    if text_name in builtin_names():
+        text = resources.files("settether.scenarios").joinpath(f"{text_name}.toml").read_text()
+        stem = text_name
+    elif path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {text_name!r} does not exist")
+        text = path.read_text()
+        stem = path.stem
+    else:
+        raise ScenarioError(
+            f"unknown scenario {text_name!r}: give a path to a .toml file or one of "
+            + ", ".join(builtin_names())
+        )
+    data = _read_toml(text, text_name)
+    data.setdefault("name", stem)
+    return scenario_from_dict(data)
+
+
+def _parse_value(text: str) -> Any:
+    """A ``--set`` value: TOML syntax (numbers, booleans, quoted strings, lists), else a bare
+    string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def with_overrides(scenario: Scenario, assignments: Mapping[str, str] | list[str]) -> Scenario:
+    """Apply ``key=value`` overrides with dotted keys (``tether.length=100``,
+    ``spin.profile=linear``) and validate the result."""
+    if not isinstance(assignments, Mapping):
+        pairs: dict[str, str] = {}
+        for item in assignments:
+            key, sep, value = item.partition("=")
+            if not sep or not key.strip():
+                raise ScenarioError(f"override {item!r} is not of the form key=value")
+            pairs[key.strip()] = value.strip()
+        assignments = pairs
+    data = scenario.to_dict()
+    for key, text in assignments.items():
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            if child is None and _is_section_path(parts[: parts.index(part) + 1]):
+                child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ScenarioError(f"override key {key!r}: {part!r} is not a section")
+            node = child
+        node[parts[-1]] = _parse_value(text)
+    return scenario_from_dict(data)
+
+
+def _is_section_path(parts: list[str]) -> bool:
+    return (len(parts) == 1 and parts[0] in _SECTIONS) or parts == ["tether", "material"]
