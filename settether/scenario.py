@@ -351,11 +351,14 @@ class InitialDeviation(_Validated):
         delta = self.tip_offset_fraction * length
 
         def offset_error(kappa: float) -> float:
-            return (1.0 - math.cos(kappa * length)) / kappa - delta
+            # (1 − cos κL)/κ written without cancellation for small κL
+            return 2.0 * math.sin(kappa * length / 2.0) ** 2 / kappa - delta
 
         # (1 − cos x)/x rises monotonically from 0 at x = κL → 0 to 2/π at x = π/2; the field's
         # bound (fraction < 2/π) keeps the root on that branch, a quarter circle at most.
-        return brentq(offset_error, 1e-9 / length, math.pi / (2.0 * length))
+        return brentq(
+            offset_error, 1e-9 / length, math.pi / (2.0 * length), xtol=1e-300, rtol=1e-15
+        )
 
 
 @dataclass(frozen=True, kw_only=True)

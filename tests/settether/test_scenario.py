@@ -1,0 +1,158 @@
+"""Scenario format: defaults, built-ins, validation messages, overrides, derived quantities."""
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from settether.scenario import (
+    Scenario,
+    ScenarioError,
+    Spin,
+    builtin_names,
+    load_scenario,
+    scenario_from_dict,
+    with_overrides,
+)
+
+REQUIRED_BUILTINS = {
+    "quick",
+    "set30-sub-n1",
+    "set30-sub-n3",
+    "set30-sub-n6",
+    "set30-super-n1",
+    "set30-super-n3",
+    "set30-super-n6",
+    "set30-omega1-n6",
+    "set100-op-n15",
+}
+
+
+def test_builtins_exist_and_load():
+    assert REQUIRED_BUILTINS <= set(builtin_names())
+    assert builtin_names()[0] == "quick"
+    for name in builtin_names():
+        s = load_scenario(name)
+        assert s.name == name and s.description
+
+
+def test_paper_cases():
+    """The paper's cases (§5): spin, length, substructures, ramp."""
+    s = load_scenario("set30-super-n6")
+    assert (s.tether.length, s.spin.omega_final, s.ffrf.substructures) == (30.0, 0.1, 6)
+    assert s.spin.ramp_time == 10.0 and s.solver.t_end == 1500.0
+    s = load_scenario("set100-op-n15")
+    assert (s.tether.length, s.spin.omega_final, s.ffrf.substructures) == (100.0, 0.4, 15)
+    assert s.spin.ramp_time == 100.0
+    assert load_scenario("set30-sub-n1").spin.omega_final == 0.02
+
+
+def test_material_derived_quantities():
+    """MODEL.md §1: I = EI/E, G = E/2(1+ν), GJ = G(I_x + I_z); ρJ from the same J."""
+    m = Scenario().tether.material
+    assert m.I_x == pytest.approx(38.0 / 132e9, rel=1e-15)
+    assert m.GJ == pytest.approx(132e9 / 2.6 * (38.0 + 21.0) / 132e9, rel=1e-14)
+    assert m.mass_per_length == pytest.approx(8245.2 * 4.16e-6, rel=1e-15)
+    assert m.rotary_inertia_per_length == pytest.approx(8245.2 * 59.0 / 132e9, rel=1e-14)
+
+
+def test_contactor_second_moments():
+    """Second moments of a homogeneous disk about its centre: m r²/4 radially, m h²/12 axially."""
+    c = Scenario().contactor
+    assert c.second_moments == pytest.approx((0.03, 3.0 * 0.01**2 / 12.0, 0.03), rel=1e-15)
+    assert c.centre_offset == 0.005
+    assert c.polar_inertia == pytest.approx(c.second_moments[0] + c.second_moments[2], rel=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("override", "fragment"),
+    [
+        ("tether.length=-3", "tether.length = -3.0 is out of range; allowed: a number > 0 (m)"),
+        ("ffrf.substructures=0", "ffrf.substructures = 0 is out of range"),
+        ("ffrf.substructures=2.5", "ffrf.substructures = 2.5 is not an integer"),
+        ("damping.ratio=-0.1", "damping.ratio = -0.1 is out of range; allowed: a number >= 0"),
+        ("spin.profile=cubic", "spin.profile = 'cubic' is not allowed; allowed: one of 'smooth'"),
+        ("tether.lenght=3", "unknown key tether.lenght in [tether]; allowed keys: length"),
+        ("solver.dt=1000", "solver.dt = 1000.0 exceeds solver.t_end"),
+        ("deviation.tip_offset_fraction=0.9", "deviation.tip_offset_fraction = 0.9 is out of range"),
+        ("contactor.mass=true", "contactor.mass = True is not a number"),
+        ("foo.bar=1", "'foo' is not a section"),
+        ("nokey", "is not of the form key=value"),
+    ],
+)
+def test_invalid_values_name_key_and_range(override, fragment):
+    with pytest.raises(ScenarioError) as info:
+        with_overrides(Scenario(), [override])
+    assert fragment in str(info.value)
+
+
+def test_unknown_top_level_key_and_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="unknown key colour in the top level"):
+        scenario_from_dict({"colour": "red"})
+    with pytest.raises(ScenarioError, match="does not exist"):
+        load_scenario(tmp_path / "absent.toml")
+    with pytest.raises(ScenarioError, match="unknown scenario 'nope'"):
+        load_scenario("nope")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[tether\nlength = 3")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(bad)
+
+
+def test_modal_damping_is_ffrf_only():
+    with pytest.raises(ScenarioError, match="damping.law = 'modal'"):
+        Scenario(model="ancf")
+    assert with_overrides(Scenario(), ["model='ancf'", "damping.law='kelvin-voigt'"]).model == "ancf"
+
+
+def test_round_trip_through_dict_and_file(tmp_path):
+    s = with_overrides(load_scenario("set100-op-n15"), ["tether.material.EI_x=40", "drag.enabled=true"])
+    assert scenario_from_dict(s.to_dict()) == s
+    lines = []
+    for section, values in s.to_dict().items():
+        if not isinstance(values, dict):
+            lines.insert(0, f"{section} = {values!r}".replace("'", '"'))
+    path = tmp_path / "case.toml"
+    path.write_text("\n".join(lines) + "\n[tether.material]\nEI_x = 40.0\n")
+    loaded = load_scenario(path)
+    assert loaded.name == s.name and loaded.tether.material.EI_x == 40.0
+
+
+@given(
+    omega=st.floats(0.0, 2.0),
+    ramp=st.floats(0.5, 200.0),
+    frac=st.floats(0.0, 1.3),
+    profile=st.sampled_from(["smooth", "linear"]),
+)
+def test_spin_profile_is_consistent(omega, ramp, frac, profile):
+    """θ̇ and θ̈ are the derivatives of θ (central differences), ω reaches ω_f at T_r."""
+    spin = Spin(omega_final=omega, ramp_time=ramp, profile=profile)
+    t, h = frac * ramp, 1e-4 * ramp
+    assert spin.rate(ramp) == pytest.approx(omega, abs=1e-14)
+    if abs(t - ramp) > 2 * h:  # away from the kink of θ̈ for the linear ramp
+        fd_rate = (spin.angle(t + h) - spin.angle(t - h)) / (2 * h)
+        fd_acc = (spin.rate(t + h) - spin.rate(t - h)) / (2 * h)
+        assert spin.rate(t) == pytest.approx(fd_rate, rel=1e-6, abs=1e-7 * omega + 1e-12)
+        assert spin.acceleration(t) == pytest.approx(fd_acc, rel=1e-5, abs=1e-6 * omega / ramp + 1e-12)
+
+
+def test_smooth_ramp_is_kane_ryan_banerjee():
+    """ω = ω_f/T(t − T/2π sin 2πt/T) (Kane, Ryan & Banerjee 1987): ω(T/2) = ω_f/2, θ(T) = ω_f T/2."""
+    spin = Spin(omega_final=4.0, ramp_time=15.0)
+    assert spin.rate(7.5) == pytest.approx(2.0, rel=1e-14)
+    assert spin.angle(15.0) == pytest.approx(30.0, rel=1e-14)
+    assert spin.acceleration(0.0) == 0.0
+
+
+@given(frac=st.floats(1e-4, 0.63), length=st.floats(1.0, 500.0))
+def test_curvature_gives_the_tip_offset(frac, length):
+    """(1 − cos κL)/κ = δ₀ for the arc of the initial deviation."""
+    dev = Scenario().deviation
+    dev = type(dev)(kind="curvature", tip_offset_fraction=frac, plane="w")
+    kappa = dev.curvature(length)
+    assert 0 < kappa * length < math.pi / 2
+    # 1 − cos x = 2 sin²(x/2): the same offset, free of cancellation at small κL
+    offset = 2 * math.sin(kappa * length / 2) ** 2 / kappa
+    assert offset == pytest.approx(frac * length, rel=1e-12)
+    assert (1 - math.cos(kappa * length)) / kappa == pytest.approx(frac * length, rel=1e-6)
