@@ -2,8 +2,13 @@
 
 import os
 
-import numpy as np
-from hypothesis import HealthCheck, settings
+# Small dense eigenproblems and factorisations are many times slower with threaded BLAS on this
+# shared 2-core machine; tests run single-threaded (set before NumPy loads BLAS).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
 
 # Numerics strict in tests (diffrax's habit): a NaN or an overflow is an error, not a value.
 # Underflow stays silent: it is benign in exponentials and products of small numbers.

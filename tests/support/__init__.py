@@ -1,0 +1,1 @@
+"""Independent NumPy oracles that the kernel tests compare against (no ``derivation`` code)."""
