@@ -541,7 +541,7 @@ def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """Construct dataclass ``cls`` from a nested mapping, naming unknown keys."""
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{prefix or 'scenario'} must be a table of keys, not {data!r}")
-    known = {f.name: f for f in fields(cls)}
+    known = {f.name for f in fields(cls)}
     unknown = sorted(set(data) - set(known))
     if unknown:
         where = f"[{prefix}]" if prefix else "the top level"
@@ -551,7 +551,6 @@ def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
         )
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
-        f = known[name]
         key = f"{prefix}.{name}" if prefix else name
         sub = _nested_type(cls, name)
         kwargs[name] = _build(sub, value, key) if sub is not None else value

@@ -75,7 +75,10 @@ def test_contactor_second_moments():
         ("spin.profile=cubic", "spin.profile = 'cubic' is not allowed; allowed: one of 'smooth'"),
         ("tether.lenght=3", "unknown key tether.lenght in [tether]; allowed keys: length"),
         ("solver.dt=1000", "solver.dt = 1000.0 exceeds solver.t_end"),
-        ("deviation.tip_offset_fraction=0.9", "deviation.tip_offset_fraction = 0.9 is out of range"),
+        (
+            "deviation.tip_offset_fraction=0.9",
+            "deviation.tip_offset_fraction = 0.9 is out of range",
+        ),
         ("contactor.mass=true", "contactor.mass = True is not a number"),
         ("foo.bar=1", "'foo' is not a section"),
         ("nokey", "is not of the form key=value"),
@@ -103,11 +106,14 @@ def test_unknown_top_level_key_and_missing_file(tmp_path):
 def test_modal_damping_is_ffrf_only():
     with pytest.raises(ScenarioError, match="damping.law = 'modal'"):
         Scenario(model="ancf")
-    assert with_overrides(Scenario(), ["model='ancf'", "damping.law='kelvin-voigt'"]).model == "ancf"
+    ancf = with_overrides(Scenario(), ["model='ancf'", "damping.law='kelvin-voigt'"])
+    assert ancf.model == "ancf"
 
 
 def test_round_trip_through_dict_and_file(tmp_path):
-    s = with_overrides(load_scenario("set100-op-n15"), ["tether.material.EI_x=40", "drag.enabled=true"])
+    s = with_overrides(
+        load_scenario("set100-op-n15"), ["tether.material.EI_x=40", "drag.enabled=true"]
+    )
     assert scenario_from_dict(s.to_dict()) == s
     lines = []
     for section, values in s.to_dict().items():
@@ -134,11 +140,13 @@ def test_spin_profile_is_consistent(omega, ramp, frac, profile):
         fd_rate = (spin.angle(t + h) - spin.angle(t - h)) / (2 * h)
         fd_acc = (spin.rate(t + h) - spin.rate(t - h)) / (2 * h)
         assert spin.rate(t) == pytest.approx(fd_rate, rel=1e-6, abs=1e-7 * omega + 1e-12)
-        assert spin.acceleration(t) == pytest.approx(fd_acc, rel=1e-5, abs=1e-6 * omega / ramp + 1e-12)
+        acc_tol = 1e-6 * omega / ramp + 1e-12
+        assert spin.acceleration(t) == pytest.approx(fd_acc, rel=1e-5, abs=acc_tol)
 
 
 def test_smooth_ramp_is_kane_ryan_banerjee():
-    """ω = ω_f/T(t − T/2π sin 2πt/T) (Kane, Ryan & Banerjee 1987): ω(T/2) = ω_f/2, θ(T) = ω_f T/2."""
+    """ω = ω_f/T(t − T/2π sin 2πt/T) (Kane, Ryan & Banerjee 1987):
+    ω(T/2) = ω_f/2 and θ(T) = ω_f T/2."""
     spin = Spin(omega_final=4.0, ramp_time=15.0)
     assert spin.rate(7.5) == pytest.approx(2.0, rel=1e-14)
     assert spin.angle(15.0) == pytest.approx(30.0, rel=1e-14)
