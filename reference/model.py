@@ -1,0 +1,230 @@
+"""The ANCF reference model of the SET, built from a :class:`settether.scenario.Scenario`
+(MODEL.md §7): :func:`natural_frequencies` and :func:`run` (the CLI's ``--model ancf``).
+
+Shared with ``settether``: the scenario (parameters) and the results format only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from reference.ancf import Quadrature, SectionInertia, SectionStiffness
+from reference.genalpha import NewtonError, Parameters, advance, initial_state
+from reference.modes import beam_modes
+from reference.tether import Beam, Drive, TipBody, arc_coordinates, straight_coordinates
+from settether import analytic
+from settether.results import Recorder, RunResult
+from settether.scenario import Scenario
+
+__all__ = ["AncfOptions", "build_beam", "kelvin_voigt_time", "natural_frequencies", "run"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class AncfOptions:
+    """Settings of the ANCF reference that the scenario does not (yet) carry."""
+
+    #: Gauss orders of the element integrals
+    quadrature: Quadrature = field(default_factory=Quadrature)
+
+
+def first_bending_frequency(scenario: Scenario) -> float:
+    """ω₁, rad/s: the lower first analytic bending frequency of the two planes of the clamped
+    tether with the contactor (settether.analytic)."""
+    mat, disk = scenario.tether.material, scenario.contactor
+    tip = analytic.TipBody(mass=disk.mass, offset=disk.centre_offset,
+                           transverse_inertia=disk.transverse_inertia,
+                           polar_inertia=disk.polar_inertia)
+    return min(
+        float(analytic.bending_frequencies(
+            analytic.UniformBeam(length=scenario.tether.length, bending_stiffness=EI,
+                                 mass_per_length=mat.mass_per_length), tip, 1)[0])
+        for EI in (mat.EI_x, mat.EI_z)
+    )
+
+
+def kelvin_voigt_time(scenario: Scenario) -> float:
+    """β of C = βK, s: ``damping.kelvin_voigt_time`` or 2ξ/ω₁ (MODEL.md §3); 0 for 'none'.
+
+    Raises
+    ------
+    ValueError for the substructure-only 'modal' law.
+    """
+    damping = scenario.damping
+    if damping.law == "none":
+        return 0.0
+    if damping.law != "kelvin-voigt":
+        raise ValueError(
+            f"damping.law = {damping.law!r} is not defined for the ANCF model; "
+            "use 'kelvin-voigt' or 'none'"
+        )
+    if damping.kelvin_voigt_time is not None:
+        return damping.kelvin_voigt_time
+    return 2.0 * damping.ratio / first_bending_frequency(scenario)
+
+
+def build_beam(
+    scenario: Scenario, options: AncfOptions = AncfOptions(), *, damped: bool = True
+) -> tuple[Beam, np.ndarray]:
+    """The ANCF tether of the scenario and its initial coordinates q(0) (at rest).
+
+    ``deviation.kind``: 'curvature' → stress-free arc, q(0) the arc; 'deflection' →
+    straight stress-free, q(0) the arc; 'none' → straight.
+    """
+    mat, disk, n = scenario.tether.material, scenario.contactor, scenario.ancf.elements
+    L = scenario.tether.length
+    dev = scenario.deviation
+    arc = arc_coordinates(n, L, dev.curvature(L), dev.plane)
+    straight = straight_coordinates(n, L)
+    q_free = arc if dev.kind == "curvature" else straight
+    q_init = straight if dev.kind == "none" else arc
+    drag = scenario.drag
+    beam = Beam(
+        n_el=n,
+        length=L,
+        stiffness=SectionStiffness(EA=mat.EA, EI_x=mat.EI_x, EI_z=mat.EI_z, GJ=mat.GJ),
+        inertia=SectionInertia(rho_A=mat.mass_per_length, rho_I_x=mat.density * mat.I_x,
+                               rho_I_z=mat.density * mat.I_z),
+        tip=TipBody(mass=disk.mass, offset=disk.centre_offset,
+                    second_moments=disk.second_moments),
+        drive=Drive(axis=(0.0, 1.0, 0.0), angle=scenario.spin.angle, rate=scenario.spin.rate,
+                    acceleration=scenario.spin.acceleration),
+        q_stress_free=q_free,
+        quadrature=options.quadrature,
+        kelvin_voigt_time=kelvin_voigt_time(scenario) if damped else 0.0,
+        line_load=drag.force if drag.enabled else None,
+    )
+    return beam, q_init
+
+
+def natural_frequencies(
+    scenario: Scenario, options: AncfOptions = AncfOptions()
+) -> list[dict[str, Any]]:
+    """Natural frequencies of the straight, unspun tether with the contactor (stress-free
+    straight, whatever ``deviation``), linearised and with the constraints eliminated.
+
+    Returns
+    -------
+    Dicts ``kind`` ('bending-x' along u/X, 'bending-z' along w/Z, 'torsion', 'axial'),
+    ``index`` (1-based within the kind), ``omega`` (rad/s), ascending in ω.
+    """
+    straight = scenario.replace(deviation=type(scenario.deviation)(kind="none"))
+    beam, _ = build_beam(straight, options, damped=False)
+    return [{k: m[k] for k in ("kind", "index", "omega")} for m in beam_modes(beam)]
+
+
+@dataclass
+class _Ledger:
+    """Running energy flows, accumulated per step in displacement form (trapezoid)."""
+
+    dissipated: float = 0.0
+    drive: float = 0.0
+    external: float = 0.0
+
+
+def _outputs(beam: Beam, q: np.ndarray, qd: np.ndarray, t: float,
+             ledger: _Ledger) -> dict[str, Any]:
+    return {
+        "time": t,
+        "contactor_position": beam.contactor_centre(q),
+        "contactor_velocity": beam.contactor_centre(qd),
+        "twist": beam.twist(q),
+        "kinetic_energy": beam.kinetic_energy(qd),
+        "elastic_energy": beam.element.state(q).U,
+        "dissipated_energy": ledger.dissipated,
+        "drive_work": ledger.drive,
+        "external_work": ledger.external,
+        "constraint_residual": float(np.max(np.abs(beam.constraints(q, t)))),
+    }
+
+
+def _book(beam: Beam, old: Any, new: Any, ledger: _Ledger) -> None:
+    """Add one step's dissipation, drive work (−λ_drive · Δg) and external work."""
+    dq = new.q - old.q
+    Qd = beam.dissipation_force(old.q, old.qd) + beam.dissipation_force(new.q, new.qd)
+    ledger.dissipated -= 0.5 * float(dq @ Qd)
+    nd = len(beam.driven)
+    ledger.drive -= 0.5 * float(dq[beam.driven] @ (old.lam[:nd] + new.lam[:nd]))
+    Qf = beam.external_force(old.t) + beam.external_force(new.t)
+    ledger.external += 0.5 * float(dq @ Qf)
+
+
+def run(
+    scenario: Scenario,
+    *,
+    progress: Callable[[float, int], None] | None = None,
+    stream_directory: str | Path | None = None,
+    options: AncfOptions = AncfOptions(),
+) -> RunResult:
+    """Integrate the scenario with the ANCF model and generalized-α.
+
+    Never loses computed results: a Newton failure (after ``solver.max_halvings`` step
+    halvings) returns status 'failed' with a message naming the time; Ctrl-C returns
+    'interrupted'. ``progress(t, steps)`` (time reached, steps taken) is called at every
+    stored step, as settether.api expects.
+    """
+    start = time.perf_counter()
+    beam, q0 = build_beam(scenario, options)
+    solver, out = scenario.solver, scenario.output
+    params = Parameters(rho_infinity=solver.rho_infinity, tolerance=solver.tolerance,
+                        position_scale=scenario.tether.length,
+                        max_iterations=solver.max_iterations)
+    recorder = Recorder(stream_directory)
+    ledger = _Ledger()
+    n_steps = int(math.ceil(solver.t_end / solver.dt - 1e-9))
+    h = solver.t_end / n_steps
+    pending = sorted(out.snapshot_times)
+    stats = {"newton_iterations": 0, "halvings": 0, "elements": beam.n_el,
+             "kelvin_voigt_time": beam.beta, "dt": h, "rho_infinity": params.rho_infinity}
+    status, message = "completed", ""
+    stored = [math.nan]
+
+    def store(s: Any) -> None:
+        stored[0] = s.t
+        recorder.record(state=np.concatenate([s.q, s.qd]),
+                        **_outputs(beam, s.q, s.qd, s.t, ledger))
+        if progress is not None:
+            progress(s.t, int(round(s.t / h)))
+
+    def snap(s: Any) -> None:
+        while pending and s.t >= pending[0] - 0.5 * h:
+            recorder.snapshot(s.t, beam.centreline(s.q, out.stations))
+            pending.pop(0)
+
+    state = initial_state(beam, q0, np.zeros(beam.n_q), 0.0)
+    store(state)
+    snap(state)
+    try:
+        for k in range(1, n_steps + 1):
+            states, its, halvings = advance(beam, state, h, params,
+                                            max_halvings=solver.max_halvings)
+            stats["newton_iterations"] += its
+            stats["halvings"] += halvings
+            for new in states:
+                _book(beam, state, new, ledger)
+                state = new
+            state = replace(state, t=k * h)
+            if k % out.every == 0 or k == n_steps:
+                store(state)
+            snap(state)
+    except NewtonError as exc:
+        status, message = "failed", f"{exc} (last converged t = {state.t:.6g} s)"
+        if stored[0] != state.t:
+            store(state)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at t = {state.t:.6g} s"
+        if stored[0] != state.t:
+            store(state)
+    finally:
+        recorder.close()
+    return recorder.result(
+        scenario=scenario, model="ancf", status=status, message=message,
+        t_reached=state.t, steps=int(round(state.t / h)),
+        wall_seconds=time.perf_counter() - start, statistics=stats,
+    )

@@ -1,0 +1,327 @@
+"""The ANCF tether: a chain of :class:`reference.ancf.Element`, its constraints, the contactor
+and the driven root (MODEL.md §1, §7).
+
+Coordinates q = [node_0 | node_1 | … | node_N | d_v,N]: 12 per node ([r, r', d_u, d_w],
+:mod:`reference.ancf`) and the tip section's axial director d_v (3), which makes the contactor
+a rigid body in natural coordinates (r_N, d_u, d_v, d_w) with a constant mass matrix (García
+de Jalón & Bayo; MODEL.md §4). Constraints Φ (all quadratic or linear, so Φ_qq is constant):
+
+- drive (9): r_0 = 0, d_u,0 = R(θ(t)) X, d_w,0 = R(θ(t)) Z, R the rotation about the spin
+  axis; r'_0 stays free (its length is the root's axial strain, its direction follows from
+  the normality constraints);
+- every node: d_u·r' = 0, d_w·r' = 0 (the section normal to the centreline: Euler–Bernoulli);
+- nodes 1…N: ½(d_u·d_u − 1), ½(d_w·d_w − 1), d_u·d_w (rigid section);
+- tip: ½(d_v·d_v − 1), d_v·d_u, d_v·d_w.
+
+Degrees of freedom: 7 per free node (position 3, slope direction 2, stretch 1, twist 1) and
+1 at the root (its stretch), 7N + 1 in all.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from reference.ancf import (
+    NODE_SIZE,
+    SLOTS,
+    ElasticState,
+    Element,
+    Quadrature,
+    SectionInertia,
+    SectionStiffness,
+    hermite_shapes,
+)
+from reference.sparse import Pattern
+
+__all__ = ["TipBody", "Drive", "Beam", "arc_coordinates", "straight_coordinates"]
+
+X, Y, Z = np.eye(3)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TipBody:
+    """A rigid body fixed to the tip section, its centre on the tether axis."""
+
+    #: mass m, kg
+    mass: float
+    #: distance c of the centre beyond the tip along the axis, m
+    offset: float
+    #: centroidal second moments ∫a² dm, ∫b² dm, ∫c² dm along (u, v, w), kg·m²
+    second_moments: tuple[float, float, float]
+
+    def slot_mass(self) -> np.ndarray:
+        """4×4 mass over the slots (r_N, d_u, d_v, d_w): [[m, m x̄ᵀ], [m x̄, J]] with
+        x̄ = (0, c, 0) and J_ab = ∫ a b dm about the tip point (MODEL.md §4)."""
+        centre = np.array([0.0, self.offset, 0.0])
+        J = np.diag(self.second_moments) + self.mass * np.outer(centre, centre)
+        top = np.concatenate([[self.mass], self.mass * centre])
+        return np.block([[top[None, :]], [self.mass * centre[:, None], J]])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Drive:
+    """Rotation of the root section about a fixed unit axis by the angle θ(t).
+
+    ``angle``, ``rate``, ``acceleration`` are callables of t (rad, rad/s, rad/s²).
+    """
+
+    #: unit rotation axis (global)
+    axis: tuple[float, float, float]
+    #: θ(t), rad
+    angle: Callable[[float], float]
+    #: θ̇(t), rad/s
+    rate: Callable[[float], float]
+    #: θ̈(t), rad/s²
+    acceleration: Callable[[float], float]
+
+    def _rotations(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """R, dR/dθ, d²R/dθ² (Rodrigues)."""
+        a = np.asarray(self.axis, dtype=float)
+        th = self.angle(t)
+        c, s = math.cos(th), math.sin(th)
+        cross = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        aa = np.outer(a, a)
+        R = c * np.eye(3) + s * cross + (1 - c) * aa
+        dR = -s * np.eye(3) + c * cross + s * aa
+        d2R = -c * np.eye(3) - s * cross + c * aa
+        return R, dR, d2R
+
+    def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """g, ġ, g̈ of the 9 driven coordinates [r_0, d_u,0, d_w,0]."""
+        R, dR, d2R = self._rotations(t)
+        w, wd = self.rate(t), self.acceleration(t)
+
+        def stack(A: np.ndarray) -> np.ndarray:
+            return np.concatenate([np.zeros(3), A @ X, A @ Z])
+
+        return stack(R), stack(dR) * w, stack(d2R) * w * w + stack(dR) * wd
+
+
+def straight_coordinates(n_el: int, length: float) -> np.ndarray:
+    """q of the straight, unspun tether along +Y (u = X, w = Z), the tip's d_v = Y."""
+    nodes = np.zeros((n_el + 1, NODE_SIZE))
+    nodes[:, 1] = np.linspace(0.0, length, n_el + 1)
+    nodes[:, 3:6] = Y
+    nodes[:, 6:9] = X
+    nodes[:, 9:12] = Z
+    return np.concatenate([nodes.ravel(), Y])
+
+
+def arc_coordinates(n_el: int, length: float, kappa: float, plane: str) -> np.ndarray:
+    """q of the uniform arc of curvature κ (1/m) from the root along +Y, its tip displaced
+    along +X (``plane`` 'u') or +Z ('w'); the sections rotate with the tangent, the other
+    director stays fixed (docs/coordinates.md: u × v = w)."""
+    if kappa == 0.0:
+        return straight_coordinates(n_el, length)
+    bend = X if plane == "u" else Z
+    s = np.linspace(0.0, length, n_el + 1)[:, None]
+    c, sn = np.cos(kappa * s), np.sin(kappa * s)
+    r = sn / kappa * Y + (1 - c) / kappa * bend
+    t = c * Y + sn * bend
+    normal = c * bend - sn * Y
+    fixed = np.broadcast_to(Z if plane == "u" else X, r.shape)
+    d_u, d_w = (normal, fixed) if plane == "u" else (fixed, normal)
+    nodes = np.hstack([r, t, d_u, d_w])
+    return np.concatenate([nodes.ravel(), t[-1]])
+
+
+class Beam:
+    """The clamped, driven ANCF beam with a tip body: mass, forces, constraints.
+
+    Parameters
+    ----------
+    n_el, length : elements and length L (m).
+    stiffness, inertia : section properties.
+    tip : the rigid tip body.
+    drive : the root's prescribed rotation.
+    q_stress_free : stress-free configuration (straight or an arc).
+    quadrature : Gauss orders (default :class:`Quadrature`).
+    kelvin_voigt_time : β of C = βK (s); 0 for no damping.
+    line_load : callable t ↦ global force per unit length (3, N/m).
+    """
+
+    def __init__(
+        self,
+        *,
+        n_el: int,
+        length: float,
+        stiffness: SectionStiffness,
+        inertia: SectionInertia,
+        tip: TipBody,
+        drive: Drive,
+        q_stress_free: np.ndarray,
+        quadrature: Quadrature | None = None,
+        kelvin_voigt_time: float = 0.0,
+        line_load: Callable[[float], tuple[float, float, float]] | None = None,
+    ) -> None:
+        self.n_el, self.length, self.tip, self.drive = n_el, length, tip, drive
+        self.beta = kelvin_voigt_time
+        self.line_load = line_load
+        self.n_q = NODE_SIZE * (n_el + 1) + 3
+        self.element = Element(n_el=n_el, h=length / n_el, stiffness=stiffness,
+                               inertia=inertia, quadrature=quadrature or Quadrature(),
+                               n_q=self.n_q)
+        self.element.set_stress_free(q_stress_free)
+        self.q_stress_free = q_stress_free
+        self.M = self._mass()
+        self._build_constraints()
+        self._build_newton_pattern()
+
+    # -- indices -------------------------------------------------------------------------
+    def slot(self, node: int, name: str) -> np.ndarray:
+        """Global indices of a node's 3-vector ``name`` ('r', "r'", 'd_u', 'd_w')."""
+        start = NODE_SIZE * node + SLOTS[name]
+        return np.arange(start, start + 3)
+
+    @property
+    def tip_axis(self) -> np.ndarray:
+        """Indices of the tip's d_v."""
+        return np.arange(self.n_q - 3, self.n_q)
+
+    def _mass(self) -> sp.csc_matrix:
+        N = self.n_el
+        idx = np.concatenate([self.slot(N, "r"), self.slot(N, "d_u"), self.tip_axis,
+                              self.slot(N, "d_w")])
+        block = np.kron(self.tip.slot_mass(), np.eye(3))
+        rows, cols = np.meshgrid(idx, idx, indexing="ij")
+        disk = sp.csc_matrix((block.ravel(), (rows.ravel(), cols.ravel())),
+                             shape=(self.n_q, self.n_q))
+        return (self.element.mass() + disk).tocsc()
+
+    # -- constraints ---------------------------------------------------------------------
+    def _build_constraints(self) -> None:
+        pairs: list[tuple[np.ndarray, np.ndarray]] = []
+        for n in range(self.n_el + 1):
+            pairs += [(self.slot(n, "d_u"), self.slot(n, "r'")),
+                      (self.slot(n, "d_w"), self.slot(n, "r'"))]
+            if n > 0:
+                pairs += [(self.slot(n, "d_u"), self.slot(n, "d_u")),
+                          (self.slot(n, "d_w"), self.slot(n, "d_w")),
+                          (self.slot(n, "d_u"), self.slot(n, "d_w"))]
+        N = self.n_el
+        pairs += [(self.tip_axis, self.tip_axis), (self.tip_axis, self.slot(N, "d_u")),
+                  (self.tip_axis, self.slot(N, "d_w"))]
+        #: index triples of the bilinear constraints c = f a·b − ½[a is b]
+        self._ia = np.array([a for a, _ in pairs])
+        self._ib = np.array([b for _, b in pairs])
+        same = np.all(self._ia == self._ib, axis=1)
+        self._f = np.where(same, 0.5, 1.0)
+        self._c0 = np.where(same, 0.5, 0.0)
+        #: the driven coordinates [r_0, d_u,0, d_w,0]
+        self.driven = np.concatenate([self.slot(0, "r"), self.slot(0, "d_u"),
+                                      self.slot(0, "d_w")])
+        self.n_c = len(self.driven) + len(pairs)
+        k = np.arange(len(pairs)) + len(self.driven)
+        self._jrows = np.concatenate([np.arange(len(self.driven)),
+                                      np.repeat(k, 3), np.repeat(k, 3)])
+        self._jcols = np.concatenate([self.driven, self._ia.ravel(), self._ib.ravel()])
+        f3 = np.repeat(self._f, 3)
+        self._hrows = np.concatenate([self._ia.ravel(), self._ib.ravel()])
+        self._hcols = np.concatenate([self._ib.ravel(), self._ia.ravel()])
+        self._hf = np.concatenate([f3, f3])
+
+    def constraints(self, q: np.ndarray, t: float) -> np.ndarray:
+        """Φ(q, t)."""
+        g, _, _ = self.drive.values(t)
+        bilinear = self._f * np.einsum("ki,ki->k", q[self._ia], q[self._ib]) - self._c0
+        return np.concatenate([q[self.driven] - g, bilinear])
+
+    def _jacobian_data(self, q: np.ndarray) -> np.ndarray:
+        """Entries of Φ_q at (_jrows, _jcols)."""
+        f3 = np.repeat(self._f, 3)
+        return np.concatenate([np.ones(len(self.driven)), f3 * q[self._ib].ravel(),
+                               f3 * q[self._ia].ravel()])
+
+    def constraint_jacobian(self, q: np.ndarray) -> sp.csr_matrix:
+        """Φ_q (n_c × n_q)."""
+        return self._jacobian.assemble([self._jacobian_data(q)]).tocsr()
+
+    def constraint_acceleration_rhs(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
+        """γ = −(Φ_q q̇)_q q̇ − Φ_tt, so that Φ_q q̈ = γ on the acceleration level."""
+        _, _, gdd = self.drive.values(t)
+        bil = 2 * self._f * np.einsum("ki,ki->k", qd[self._ia], qd[self._ib])
+        return np.concatenate([gdd, -bil])
+
+    # -- forces --------------------------------------------------------------------------
+    def _build_newton_pattern(self) -> None:
+        """The pattern of [[β'M + γ'C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]]."""
+        M = self.M.tocoo()
+        self._m_coo = M
+        el, n = self.element, self.n_q
+        self._newton = Pattern(
+            [(M.row, M.col), (el.block_rows, el.block_cols), (self._hrows, self._hcols),
+             (self._jcols, self._jrows + n), (self._jrows + n, self._jcols)],
+            (n + self.n_c, n + self.n_c),
+        )
+        self._jacobian = Pattern([(self._jrows, self._jcols)], (self.n_c, n))
+
+    def generalized_force(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
+        """Q = Q_e + Q_d + Q_f."""
+        st = self.element.state(q)
+        return st.Qe + self.dissipation_force(q, qd, st) + self.external_force(t)
+
+    def newton_system(
+        self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
+    ) -> tuple[np.ndarray, sp.csr_matrix, sp.csc_matrix]:
+        """Q, Φ_q and Newton's matrix [[bp M + gp C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]] with
+        K_t = −∂Q/∂q, C_t = −∂Q/∂q̇."""
+        el = self.element
+        st = el.state(q)
+        K = el.stiffness(st)
+        Q = st.Qe + self.external_force(t)
+        if self.beta > 0.0:
+            Qd, Kd, Cd = el.damping(st, qd, self.beta)
+            Q += Qd
+            K += Kd + gp * Cd
+        jac = self._jacobian_data(q)
+        lam3 = np.repeat(lam[len(self.driven):], 3)
+        hessian = self._hf * np.concatenate([lam3, lam3])
+        A = self._newton.assemble([bp * self._m_coo.data, K, hessian, jac, jac])
+        return Q, self._jacobian.assemble([jac]).tocsr(), A
+
+    def external_force(self, t: float) -> np.ndarray:
+        """Generalised force of the distributed line load at t."""
+        if self.line_load is None:
+            return np.zeros(self.n_q)
+        return self.element.load(np.asarray(self.line_load(t), dtype=float))
+
+    def dissipation_force(
+        self, q: np.ndarray, qd: np.ndarray, st: ElasticState | None = None
+    ) -> np.ndarray:
+        """Kelvin–Voigt generalised force Q_d (zero without damping)."""
+        if self.beta == 0.0:
+            return np.zeros(self.n_q)
+        return self.element.damping(st or self.element.state(q), qd, self.beta)[0]
+
+    # -- outputs -------------------------------------------------------------------------
+    def contactor_centre(self, q: np.ndarray) -> np.ndarray:
+        """Global position (or, given q̇, velocity) of the tip body's centre r_N + c d_v."""
+        return q[self.slot(self.n_el, "r")] + self.tip.offset * q[self.tip_axis]
+
+    def twist(self, q: np.ndarray) -> float:
+        """Rotation of the tip section about the axis relative to the root section, rad:
+        atan2 of ½(R_uw − R_wu) and ½(R_uu + R_ww), R_ab = a_0·b_N (exact for a pure
+        twist; the skew measure of docs/coordinates.md is its sine)."""
+        u0, w0 = q[self.slot(0, "d_u")], q[self.slot(0, "d_w")]
+        uN, wN = q[self.slot(self.n_el, "d_u")], q[self.slot(self.n_el, "d_w")]
+        return math.atan2(0.5 * (u0 @ wN - w0 @ uN), 0.5 * (u0 @ uN + w0 @ wN))
+
+    def centreline(self, q: np.ndarray, stations: int) -> np.ndarray:
+        """Global centreline points, ``stations`` per element (shared ends once)."""
+        h = self.length / self.n_el
+        xi = np.linspace(0.0, 1.0, stations)[:-1]
+        shapes = np.array([hermite_shapes(x, h)[0] for x in xi])
+        nodes = q[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, NODE_SIZE)
+        ends = np.stack([nodes[:-1, 0:3], nodes[:-1, 3:6], nodes[1:, 0:3], nodes[1:, 3:6]],
+                        axis=1)
+        pts = np.einsum("sk,ekj->esj", shapes, ends).reshape(-1, 3)
+        return np.vstack([pts, nodes[-1, 0:3]])
+
+    def kinetic_energy(self, qd: np.ndarray) -> float:
+        """T = ½ q̇ᵀ M q̇, J."""
+        return 0.5 * float(qd @ (self.M @ qd))
