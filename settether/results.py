@@ -325,12 +325,14 @@ class Recorder:
     def result(self, **fields_: Any) -> RunResult:
         """Freeze what was recorded into a :class:`RunResult`; ``fields_`` gives scenario,
         model, status, message, t_reached, steps, wall_seconds and statistics."""
+        # A KeyboardInterrupt may land inside record(): keep only the complete rows.
+        complete = min(len(rows) for rows in self._rows.values())
         arrays: dict[str, np.ndarray] = {}
         for name, (_, cols) in HISTORIES.items():
-            rows = self._rows[name]
+            rows = self._rows[name][:complete]
             shape = (len(rows), cols) if cols else (len(rows),)
             arrays[name] = np.asarray(rows, dtype=float).reshape(shape)
-        states = np.asarray(self._states) if self._states else np.zeros((0, 0))
+        states = np.asarray(self._states[:complete]) if self._states else np.zeros((0, 0))
         snaps = np.asarray(self._snapshots) if self._snapshots else np.zeros((0, 0, 3))
         return RunResult(
             states=states,

@@ -110,3 +110,13 @@ def test_rejects_bad_status_and_shapes():
         _result(rec, status="done")
     with pytest.raises(KeyError, match="missing"):
         rec.record(time=1.0)
+
+
+def test_a_row_interrupted_mid_record_is_dropped():
+    """Ctrl-C inside record(): the result keeps only complete rows."""
+    rec = Recorder()
+    _record(rec, 0.0)
+    _record(rec, 1.0)
+    rec._rows["time"].append(2.0)  # the interrupt landed after the first history of row 3
+    result = _result(rec)
+    assert len(result.time) == 2 and result.states.shape == (2, 4)
