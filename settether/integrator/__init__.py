@@ -1,0 +1,38 @@
+"""A generic constrained-dynamics integrator (ALi3-P, MODEL.md §5) that knows no tether.
+
+Use::
+
+    options = Ali3pOptions(dt=1e-3, alpha=1e8)
+    initial = consistent_initial_state(system, q0, qd0, t0=0.0, options=options)
+    result = integrate(system, initial, n_steps, options, observer=..., record_every=10)
+    if result.failure is not None: print(result.failure)
+"""
+
+from settether.integrator.ali3p import Observer, consistent_initial_state, integrate, step
+from settether.integrator.options import Ali3pOptions
+from settether.integrator.penalty import effective_mass_penalty
+from settether.integrator.results import (
+    ConvergenceError,
+    IntegrationResult,
+    RunStatistics,
+    StepReport,
+    StepState,
+)
+from settether.integrator.system import ConstrainedSystem
+from settether.integrator.tangent import Tangent
+
+__all__ = [
+    "Ali3pOptions",
+    "ConstrainedSystem",
+    "ConvergenceError",
+    "IntegrationResult",
+    "Observer",
+    "RunStatistics",
+    "StepReport",
+    "StepState",
+    "Tangent",
+    "consistent_initial_state",
+    "effective_mass_penalty",
+    "integrate",
+    "step",
+]

@@ -1,0 +1,397 @@
+"""Index-3 augmented Lagrangian integration with mass-orthogonal projections (ALi3-P).
+
+MODEL.md §5; paper eqs. 23–25; Bayo & Ledesma, Nonlinear Dynamics 9 (1996); Cuadrado, Cardenal
+& Bayo, Multibody System Dynamics 1 (1997). The system (:class:`~.system.ConstrainedSystem`)
+
+    M(q) q̈ + Φ_qᵀ λ = Q(q, q̇, t),      Φ(q, t) = 0                                  (23)
+
+is solved in the augmented-Lagrangian form, with the multipliers iterated inside each step,
+
+    M q̈ + Φ_qᵀ α Φ + Φ_qᵀ λ* = Q,      λ*_{i+1} = λ*_i + α Φ_{i+1},             (24, 25)
+
+and the trapezoidal rule with the positions q_{n+1} as the primary unknowns,
+
+    q̇_{n+1} = (2/Δt) q_{n+1} + q̂̇_n,          q̂̇_n = −(2/Δt) q_n − q̇_n,
+    q̈_{n+1} = (4/Δt²) q_{n+1} + q̂̈_n,         q̂̈_n = −(4/Δt²) q_n − (4/Δt) q̇_n − q̈_n.
+
+Newton's residual is f(q) = (Δt²/4)(M q̈ + Φ_qᵀ(λ* + αΦ) − Q) and its tangent
+
+    f_q ≈ M + (Δt/2) C_t + (Δt²/4)(K_t + ∂(M q̈)/∂q + Σ_k λ*_k ∂²Φ_k/∂q² + Φ_qᵀ α Φ_q)
+
+(K_t = −∂Q/∂q, C_t = −∂Q/∂q̇). The curvature term carries the multipliers λ* but not the
+penalty part αΦ: far from the manifold αΦ ≫ λ* and its indefinite curvature would ruin the
+iteration, while at convergence Φ → 0 and the two agree.
+
+The factorisation of f_q is kept across iterations and steps (modified Newton) and renewed at
+the current iterate when a correction shrinks by less than ``contraction_limit``. When one kept
+from an earlier step makes the residual grow, that correction is undone and the tangent
+renewed; the next 1, 2, 4, … (≤ 32) steps then start with a fresh tangent, the count doubling
+while reuse keeps failing and resetting when it works.
+
+After convergence the velocities and accelerations are projected, in the metric
+W = M + (Δt/2) C_t + (Δt²/4) K_t (of the current factorisation), onto
+
+    Φ_q q̇ + Φ_t = 0      and      Φ_q q̈ + Φ̇_q q̇ + Φ̇_t = 0,
+
+explicit time terms included (rheonomic constraints such as a prescribed spin). Each
+projection solves min ½ |v − v*|²_W subject to Φ_q v + b = 0 by its own augmented-Lagrangian
+iteration, preconditioned by the factorised tangent, until the constraint residual is below
+its tolerance: the tangent's penalty alone would leave a residual of relative size
+|W| / ((Δt²/4) α |Φ_q|²).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from settether.integrator.linalg import augmented_projection, factorise, max_abs, penalty_matrix
+from settether.integrator.options import Ali3pOptions
+from settether.integrator.results import (
+    ConvergenceError,
+    IntegrationResult,
+    RunStatistics,
+    StepReport,
+    StepState,
+)
+from settether.integrator.system import ConstrainedSystem
+from settether.integrator.tangent import Tangent
+
+__all__ = ["Observer", "consistent_initial_state", "integrate", "step"]
+
+#: called after every ``observe_every``-th step with (step number, state, report)
+Observer = Callable[[int, StepState, StepReport], None]
+
+
+def consistent_initial_state(
+    system: ConstrainedSystem,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    *,
+    t0: float = 0.0,
+    options: Ali3pOptions,
+) -> StepState:
+    """Consistent initial conditions: the state closest to (q0, q̇0) in the mass metric.
+
+    q is the M(q0)-orthogonal projection of q0 onto Φ(q, t0) = 0, q̇ that of q̇0 onto
+    Φ_q q̇ + Φ_t = 0; q̈ and λ solve eq. 23 with Φ_q q̈ + Φ̇_q q̇ + Φ̇_t = 0.
+
+    Raises
+    ------
+    ConvergenceError
+        if a projection does not converge (inconsistent or singular constraints).
+    """
+    abar = options.scaled_penalty
+    q = np.array(q0, dtype=float)
+    M = system.mass(q)
+    sigma = np.zeros(system.n_constraints)
+    dq_norm = np.inf
+
+    def failure(reason: str, iterations: int, phi_norm: float) -> ConvergenceError:
+        return ConvergenceError(
+            t=t0,
+            t_failed=t0,
+            dt=options.dt,
+            reason=f"initial conditions: {reason}",
+            iterations=iterations,
+            position_change=dq_norm,
+            constraint_residual=phi_norm,
+        )
+
+    try:
+        for iteration in range(options.max_iterations + 1):
+            Phi = system.constraints(q, t0)
+            Phi_q = system.constraint_jacobian(q, t0)
+            phi_norm = max_abs(Phi)
+            if iteration:
+                sigma = sigma + abar * Phi
+            if phi_norm <= options.constraint_tol and dq_norm <= options.position_tol:
+                break
+            if iteration == options.max_iterations:
+                raise failure("position projection did not converge", iteration, phi_norm)
+            solve = factorise(M + penalty_matrix(Phi_q, abar))
+            dq = solve(M @ (q - q0) + Phi_q.T @ (sigma + abar * Phi))
+            q = q - dq
+            dq_norm = max_abs(dq)
+        solve = factorise(M + penalty_matrix(Phi_q, abar))
+        b = system.constraint_time_derivative(q, t0)
+        qd, _, _, residual, ok = augmented_projection(
+            solve, M, Phi_q, M @ qd0, np.array(qd0, dtype=float), b, abar,
+            options.velocity_tol, options.max_projection_iterations,
+        )  # fmt: skip
+        if not ok:
+            raise failure(f"velocity projection stalled at {residual:.3g}", 0, phi_norm)
+        gamma = system.constraint_acceleration_terms(q, qd, t0)
+        qdd, lam, _, residual, ok = augmented_projection(
+            solve, M, Phi_q, system.forces(q, qd, t0), np.zeros_like(q), gamma, abar,
+            options.acceleration_tol, options.max_projection_iterations,
+        )  # fmt: skip
+        if not ok:
+            raise failure(f"acceleration solve stalled at {residual:.3g}", 0, phi_norm)
+    except ArithmeticError as error:
+        raise failure(f"arithmetic error: {error}", 0, np.nan) from error
+    return StepState(t=t0, q=q, qd=qd, qdd=qdd, lam=lam)
+
+
+def step(
+    system: ConstrainedSystem,
+    state: StepState,
+    dt: float,
+    options: Ali3pOptions,
+    tangent: Tangent,
+) -> tuple[StepState, StepReport]:
+    """One trapezoidal ALi3-P step of size ``dt`` from ``state`` (module docstring).
+
+    ``tangent`` is updated in place (factorisation reuse); ``state`` is not modified.
+
+    Raises
+    ------
+    ConvergenceError
+        if Newton does not converge in ``options.max_iterations`` iterations, meets a
+        non-finite value or a singular tangent, or a projection does not converge.
+    """
+    alpha = options.alpha
+    h = 0.25 * dt * dt
+    c1 = 2.0 / dt
+    c2 = 4.0 / (dt * dt)
+    t1 = state.t + dt
+    q_n, qd_n, qdd_n = state.q, state.qd, state.qdd
+    qd_hat = -c1 * q_n - qd_n
+    qdd_hat = -c2 * q_n - (4.0 / dt) * qd_n - qdd_n
+    q = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
+    lam = state.lam
+    if tangent.dt != dt or tangent.skip_reuse():
+        tangent.invalidate()
+    factorisations = tangent.factorisations
+    iterations = 0
+    dq_norm = phi_norm = r_norm_back = np.inf
+    fresh = False  # factorised at an iterate of this step
+    slow = False  # the last correction shrank too little
+    back = None  # the last iterate whose correction was solved: (q, q̇, q̈, λ*, M, Φ_q, r, |r|)
+
+    def failure(reason: str) -> ConvergenceError:
+        return ConvergenceError(
+            t=state.t,
+            t_failed=state.t,
+            dt=dt,
+            reason=reason,
+            iterations=iterations,
+            position_change=dq_norm,
+            constraint_residual=phi_norm,
+        )
+
+    try:
+        while True:
+            qd = c1 * q + qd_hat
+            qdd = c2 * q + qdd_hat
+            Phi = system.constraints(q, t1)
+            Phi_q = system.constraint_jacobian(q, t1)
+            phi_norm = max_abs(Phi)
+            if iterations:
+                lam = lam + alpha * Phi
+                if dq_norm <= options.position_tol and phi_norm <= options.constraint_tol:
+                    break
+            if iterations == options.max_iterations:
+                raise failure("Newton did not converge")
+            if slow:
+                tangent.invalidate()
+            M = system.mass(q)
+            r = h * (M @ qdd + Phi_q.T @ (lam + alpha * Phi) - system.forces(q, qd, t1))
+            r_norm = max_abs(r)
+            if not np.isfinite(r_norm):
+                raise failure("non-finite Newton residual")
+            if not fresh and r_norm > r_norm_back:
+                # a factorisation from an earlier step made things worse: back to the last
+                # iterate, a fresh tangent there, and none reused for the next few steps
+                q, qd, qdd, lam, M, Phi_q, r, r_norm = back
+                dq_norm, slow = np.inf, False
+                tangent.invalidate()
+                tangent.reject_reuse()
+            elif iterations == 1 and not fresh:
+                tangent.accept_reuse()
+            back = (q, qd, qdd, lam, M, Phi_q, r, r_norm)
+            r_norm_back = r_norm
+            if tangent.solve is None:
+                tangent.factorise(
+                    system, q=q, qd=qd, qdd=qdd, t=t1, lam=lam, M=M, Phi_q=Phi_q,
+                    dt=dt, alpha=alpha,
+                )  # fmt: skip
+                fresh = True
+            dq = tangent.solve(r)
+            q = q - dq
+            iterations += 1
+            previous, dq_norm = dq_norm, max_abs(dq)
+            if not np.isfinite(dq_norm):
+                raise failure("non-finite Newton correction")
+            # slow: renew the tangent at the next iterate (unless that one has converged)
+            slow = options.position_tol < dq_norm > options.contraction_limit * previous
+        if tangent.solve is None:
+            tangent.factorise(
+                system, q=q, qd=qd, qdd=qdd, t=t1, lam=lam,
+                M=system.mass(q), Phi_q=Phi_q, dt=dt, alpha=alpha,
+            )  # fmt: skip
+        W = tangent.weight
+        abar = h * alpha
+        qd, tangent.sigma_v, n_velocity, velocity_residual, ok = augmented_projection(
+            tangent.solve, W, Phi_q, W @ qd, qd, system.constraint_time_derivative(q, t1),
+            abar, options.velocity_tol, options.max_projection_iterations, tangent.sigma_v,
+        )  # fmt: skip
+        if not ok:
+            raise failure(f"velocity projection stalled at {velocity_residual:.3g}")
+        qdd, tangent.sigma_a, n_acceleration, acceleration_residual, ok = augmented_projection(
+            tangent.solve, W, Phi_q, W @ qdd, qdd,
+            system.constraint_acceleration_terms(q, qd, t1),
+            abar, options.acceleration_tol, options.max_projection_iterations, tangent.sigma_a,
+        )  # fmt: skip
+        if not ok:
+            raise failure(f"acceleration projection stalled at {acceleration_residual:.3g}")
+    except ArithmeticError as error:
+        raise failure(f"arithmetic error: {error}") from error
+    report = StepReport(
+        iterations=iterations,
+        factorisations=tangent.factorisations - factorisations,
+        projection_iterations=n_velocity + n_acceleration,
+        halvings=0,
+        constraint_residual=phi_norm,
+        velocity_residual=velocity_residual,
+        acceleration_residual=acceleration_residual,
+    )
+    return StepState(t=t1, q=q, qd=qd, qdd=qdd, lam=lam), report
+
+
+def _advance(
+    system: ConstrainedSystem,
+    state: StepState,
+    dt: float,
+    options: Ali3pOptions,
+    tangent: Tangent,
+    depth: int,
+) -> tuple[StepState, StepReport]:
+    """One step of size dt, retried as two halves (recursively) while halvings remain."""
+    factorisations = tangent.factorisations
+    try:
+        return step(system, state, dt, options, tangent)
+    except ConvergenceError as failure:
+        if depth >= options.max_halvings:
+            raise
+        wasted = failure.iterations
+    middle, first = _advance(system, state, 0.5 * dt, options, tangent, depth + 1)
+    end, second = _advance(system, middle, 0.5 * dt, options, tangent, depth + 1)
+    return end, StepReport(
+        iterations=wasted + first.iterations + second.iterations,
+        factorisations=tangent.factorisations - factorisations,
+        projection_iterations=first.projection_iterations + second.projection_iterations,
+        halvings=1 + first.halvings + second.halvings,
+        constraint_residual=second.constraint_residual,
+        velocity_residual=second.velocity_residual,
+        acceleration_residual=second.acceleration_residual,
+    )
+
+
+def integrate(
+    system: ConstrainedSystem,
+    initial: StepState,
+    n_steps: int,
+    options: Ali3pOptions,
+    *,
+    observer: Observer | None = None,
+    observe_every: int = 1,
+    record_every: int = 1,
+) -> IntegrationResult:
+    """Advance ``n_steps`` steps of ``options.dt`` from ``initial``.
+
+    Parameters
+    ----------
+    system
+        the constrained system (eq. 23).
+    initial
+        the starting state, usually :func:`consistent_initial_state`.
+    n_steps
+        number of steps of size ``options.dt``.
+    options
+        step size, penalty, tolerances and Newton policy.
+    observer
+        called as ``observer(k, state, report)`` after every ``observe_every``-th step k
+        (k = 1…n_steps); the initial state is not observed.
+    record_every
+        keep every ``record_every``-th state in the histories (0: only the initial and the last
+        state; stream the rest through ``observer``).
+
+    Returns
+    -------
+    IntegrationResult
+        ``status`` is ``"completed"``; ``"failed"`` when a step could not be completed even
+        after ``options.max_halvings`` halvings (``failure`` says why and when); or
+        ``"interrupted"`` on KeyboardInterrupt (in a step or in the observer). In every case
+        the histories hold every recorded step up to the last one completed.
+    """
+    if n_steps < 0 or observe_every < 1 or record_every < 0:
+        raise ValueError("n_steps, record_every must be >= 0 and observe_every >= 1")
+    n_rows = (n_steps // record_every if record_every else 0) + 2
+    t_hist = np.empty(n_rows)
+    q_hist = np.empty((n_rows, initial.q.size))
+    qd_hist = np.empty_like(q_hist)
+    qdd_hist = np.empty_like(q_hist)
+    lam_hist = np.empty((n_rows, initial.lam.size))
+    rows = 0
+
+    def record(state: StepState) -> None:
+        nonlocal rows
+        t_hist[rows] = state.t
+        q_hist[rows] = state.q
+        qd_hist[rows] = state.qd
+        qdd_hist[rows] = state.qdd
+        lam_hist[rows] = state.lam
+        rows += 1
+
+    int_stats = {name: np.zeros(n_steps, dtype=np.int64) for name in _INT_STATS}
+    float_stats = {name: np.zeros(n_steps) for name in _FLOAT_STATS}
+    record(initial)
+    recorded = 0  # step number of the last recorded state
+    tangent = Tangent()
+    state = initial
+    completed = 0
+    status, failure = "completed", None
+    started = time.perf_counter()
+    try:
+        for k in range(1, n_steps + 1):
+            new_state, report = _advance(system, state, options.dt, options, tangent, 0)
+            for name in _INT_STATS:
+                int_stats[name][k - 1] = getattr(report, name)
+            for name in _FLOAT_STATS:
+                float_stats[name][k - 1] = getattr(report, name)
+            state, completed = new_state, k
+            if record_every and k % record_every == 0:
+                record(state)
+                recorded = k
+            if observer is not None and k % observe_every == 0:
+                observer(k, state, report)
+    except ConvergenceError as error:
+        status, failure = "failed", error.at_time(state.t)
+    except KeyboardInterrupt:
+        status = "interrupted"
+    wall_time = time.perf_counter() - started
+    if recorded != completed:
+        record(state)
+    stats = RunStatistics(
+        **{name: values[:completed] for name, values in int_stats.items()},
+        **{name: values[:completed] for name, values in float_stats.items()},
+        wall_time=wall_time,
+    )
+    return IntegrationResult(
+        t=t_hist[:rows],
+        q=q_hist[:rows],
+        qd=qd_hist[:rows],
+        qdd=qdd_hist[:rows],
+        lam=lam_hist[:rows],
+        final=state,
+        status=status,
+        failure=failure,
+        stats=stats,
+    )
+
+
+_INT_STATS = ("iterations", "factorisations", "projection_iterations", "halvings")
+_FLOAT_STATS = ("constraint_residual", "velocity_residual", "acceleration_residual")

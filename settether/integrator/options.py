@@ -1,0 +1,76 @@
+"""Options of the ALi3-P integrator (MODEL.md §5): one frozen, keyword-only dataclass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Ali3pOptions"]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Ali3pOptions:
+    """Step size, penalty, tolerances and Newton policy of :func:`~.ali3p.integrate`.
+
+    Tolerances are absolute, in the units of the quantity they bound (the system's own units).
+    """
+
+    #: time step Δt, s
+    dt: float
+    #: penalty factor α of the augmented Lagrangian (paper eqs. 24, 25), units of λ per unit
+    #: of Φ: one number, or one per constraint equation (n_c,) when the constraints' effective
+    #: masses differ widely (see :func:`~.penalty.effective_mass_penalty`). The tangent carries
+    #: (Δt²/4) Φ_qᵀ α Φ_q beside M; the multipliers and projections converge by a factor of
+    #: about m_k / ((Δt²/4) α_k) per iteration, m_k the constraint's effective mass
+    alpha: float | np.ndarray
+    #: Newton converges when max|Δq| of the last correction is at most this, units of q. The
+    #: step's q̇ and q̈ carry (2/Δt) and (4/Δt²) times the error left in q, and the projections
+    #: remove only its constrained part: keep this well below velocity_tol · Δt / 2
+    position_tol: float = 1e-12
+    #: ... and max|Φ(q, t)| is at most this, units of Φ
+    constraint_tol: float = 1e-10
+    #: velocity projection converges when max|Φ_q q̇ + Φ_t| and its last correction max|Δq̇|
+    #: are at most this, units of Φ/s
+    velocity_tol: float = 1e-10
+    #: acceleration projection converges when max|Φ_q q̈ + Φ̇_q q̇ + Φ̇_t| and its last correction
+    #: max|Δq̈| are at most this, units of Φ/s²
+    acceleration_tol: float = 1e-9
+    #: Newton iterations allowed in one step before it fails
+    max_iterations: int = 30
+    #: the factorisation is renewed (at the current iterate) when a correction shrinks by less
+    #: than this factor relative to the previous one: modified Newton while it converges fast
+    contraction_limit: float = 0.3
+    #: iterations allowed in one velocity or acceleration projection
+    max_projection_iterations: int = 50
+    #: a failed step is retried as two half steps, recursively, at most this many levels deep
+    #: (0: no halving)
+    max_halvings: int = 0
+
+    def __post_init__(self) -> None:
+        alpha = np.array(self.alpha, dtype=float)
+        if alpha.ndim > 1 or not np.all(alpha > 0.0):
+            raise ValueError("alpha must be a positive number or a 1-D array of them")
+        alpha.setflags(write=False)
+        object.__setattr__(self, "alpha", float(alpha) if alpha.ndim == 0 else alpha)
+        positive = {
+            "dt": self.dt,
+            "position_tol": self.position_tol,
+            "constraint_tol": self.constraint_tol,
+            "velocity_tol": self.velocity_tol,
+            "acceleration_tol": self.acceleration_tol,
+        }
+        for name, value in positive.items():
+            if not value > 0.0:
+                raise ValueError(f"{name} must be positive, got {value!r}")
+        if not 0.0 < self.contraction_limit < 1.0:
+            raise ValueError(f"contraction_limit must be in (0, 1), got {self.contraction_limit}")
+        if self.max_iterations < 1 or self.max_projection_iterations < 1:
+            raise ValueError("max_iterations and max_projection_iterations must be at least 1")
+        if self.max_halvings < 0:
+            raise ValueError(f"max_halvings must be non-negative, got {self.max_halvings}")
+
+    @property
+    def scaled_penalty(self) -> float | np.ndarray:
+        """ᾱ = (Δt²/4) α: the penalty as it enters the scaled tangent and the projections."""
+        return 0.25 * self.dt * self.dt * self.alpha

@@ -1,0 +1,193 @@
+"""What the integrator hands back: states, per-step reports, run statistics, failures."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+__all__ = [
+    "ConvergenceError",
+    "IntegrationResult",
+    "RunStatistics",
+    "StepReport",
+    "StepState",
+]
+
+#: how a run ended (the same words as :data:`settether.results.STATUSES`)
+Status = Literal["completed", "failed", "interrupted"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepState:
+    """The state at one time: everything a step needs to take the next one.
+
+    The arrays are owned by the state; the integrator never modifies them afterwards.
+    """
+
+    #: time t, s
+    t: float
+    #: coordinates q (n_q,)
+    q: np.ndarray
+    #: velocities q̇ (n_q,), on the velocity manifold Φ_q q̇ + Φ_t = 0
+    qd: np.ndarray
+    #: accelerations q̈ (n_q,), on the acceleration manifold Φ_q q̈ + Φ̇_q q̇ + Φ̇_t = 0
+    qdd: np.ndarray
+    #: augmented-Lagrangian multipliers λ* (n_c,) (eq. 25): the constraint forces are −Φ_qᵀλ*;
+    #: for redundant constraints only Φ_qᵀλ* is unique
+    lam: np.ndarray
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepReport:
+    """Work and residuals of one (nominal) step; summed over its halves when it was halved."""
+
+    #: Newton iterations (corrections solved)
+    iterations: int
+    #: factorisations of the tangent
+    factorisations: int
+    #: linear solves in the velocity and acceleration projections
+    projection_iterations: int
+    #: times the step (or part of it) was halved
+    halvings: int
+    #: max|Φ(q, t)| at the end of the step
+    constraint_residual: float
+    #: max|Φ_q q̇ + Φ_t| after the velocity projection
+    velocity_residual: float
+    #: max|Φ_q q̈ + Φ̇_q q̇ + Φ̇_t| after the acceleration projection
+    acceleration_residual: float
+
+
+class ConvergenceError(RuntimeError):
+    """A step that could not be completed: Newton or a projection did not converge.
+
+    Raised by :func:`~.ali3p.step`; carried as a value in :attr:`IntegrationResult.failure`.
+    """
+
+    def __init__(
+        self,
+        *,
+        t: float,
+        t_failed: float,
+        dt: float,
+        reason: str,
+        iterations: int,
+        position_change: float,
+        constraint_residual: float,
+    ) -> None:
+        #: time reached: the time of the last completed (kept) step, s
+        self.t = t
+        #: start of the attempt that failed last, s (later than ``t`` when halving got part way)
+        self.t_failed = t_failed
+        #: step size of that attempt (the smallest tried), s
+        self.dt = dt
+        #: what went wrong, in words
+        self.reason = reason
+        #: Newton iterations of that attempt
+        self.iterations = iterations
+        #: max|Δq| of its last Newton correction
+        self.position_change = position_change
+        #: max|Φ| at its last iterate
+        self.constraint_residual = constraint_residual
+        super().__init__(
+            f"time reached t = {t:.9g} s: the step from t = {t_failed:.9g} s with "
+            f"dt = {dt:.3g} s failed: {reason} (after {iterations} Newton iterations: "
+            f"max|dq| = {position_change:.3g}, max|Phi| = {constraint_residual:.3g})"
+        )
+
+    def at_time(self, t: float) -> ConvergenceError:
+        """The same failure, reported with time reached ``t``."""
+        return ConvergenceError(
+            t=t,
+            t_failed=self.t_failed,
+            dt=self.dt,
+            reason=self.reason,
+            iterations=self.iterations,
+            position_change=self.position_change,
+            constraint_residual=self.constraint_residual,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunStatistics:
+    """Per-step work and residuals of a run (arrays of length ``steps``)."""
+
+    #: Newton iterations of every completed step
+    iterations: np.ndarray
+    #: factorisations of every completed step (its consistent-initial-state ones not included)
+    factorisations: np.ndarray
+    #: projection solves of every completed step
+    projection_iterations: np.ndarray
+    #: halvings of every completed step
+    halvings: np.ndarray
+    #: max|Φ| after every completed step
+    constraint_residual: np.ndarray
+    #: max|Φ_q q̇ + Φ_t| after every completed step
+    velocity_residual: np.ndarray
+    #: max|Φ_q q̈ + Φ̇_q q̇ + Φ̇_t| after every completed step
+    acceleration_residual: np.ndarray
+    #: wall-clock time of the stepping loop, s
+    wall_time: float
+
+    @property
+    def steps(self) -> int:
+        """Completed steps."""
+        return int(self.iterations.size)
+
+    @property
+    def iterations_per_step(self) -> float:
+        """Mean Newton iterations per completed step."""
+        return float(self.iterations.mean()) if self.steps else 0.0
+
+    @property
+    def factorisations_per_1000_steps(self) -> float:
+        """Tangent factorisations per 1000 completed steps."""
+        return 1000.0 * float(self.factorisations.sum()) / self.steps if self.steps else 0.0
+
+    def summary(self) -> dict[str, float]:
+        """Scalar summary (for logs and JSON)."""
+        worst = {
+            f"max_{name}": float(getattr(self, name).max(initial=0.0))
+            for name in ("constraint_residual", "velocity_residual", "acceleration_residual")
+        }
+        return {
+            "steps": self.steps,
+            "iterations_per_step": self.iterations_per_step,
+            "max_iterations": int(self.iterations.max(initial=0)),
+            "factorisations": int(self.factorisations.sum()),
+            "factorisations_per_1000_steps": self.factorisations_per_1000_steps,
+            "projection_iterations": int(self.projection_iterations.sum()),
+            "halved_steps": int(np.count_nonzero(self.halvings)),
+            "wall_time": self.wall_time,
+            **worst,
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class IntegrationResult:
+    """The recorded histories of a run, how it ended, and its statistics.
+
+    Row j of the histories is the state at ``t[j]``: the initial state, every
+    ``record_every``-th step, and always the last state reached (also when the run failed or
+    was interrupted).
+    """
+
+    #: recorded times (n_rec,), s
+    t: np.ndarray
+    #: recorded coordinates (n_rec, n_q)
+    q: np.ndarray
+    #: recorded velocities (n_rec, n_q)
+    qd: np.ndarray
+    #: recorded accelerations (n_rec, n_q)
+    qdd: np.ndarray
+    #: recorded multipliers λ* (n_rec, n_c)
+    lam: np.ndarray
+    #: the last state reached
+    final: StepState
+    #: how the run ended
+    status: Status
+    #: why it failed (None unless ``status == "failed"``)
+    failure: ConvergenceError | None
+    #: work and residuals per step
+    stats: RunStatistics
