@@ -1,0 +1,502 @@
+"""CasADi kernels of one substructure, mapped over the n substructures of a tether.
+
+Notation (``docs/coordinates.md``): a substructure's inertial/elastic local vector is
+x = [p, a] (b = 12 + n_a entries) with the frame section p = [r, u, v, w] (m, -, -, -) and the
+modal amplitudes a (m or rad, the static ones first); its constraint local vector is
+y = [p, a, p_end] (b + 12). A = [u v w] is the frame's rotation, ȳ = [0, y, 0].
+
+Kinematics (MODEL.md §2, eq. 1-2): r(y) = r + A (ȳ + S(y) a). Inertia (§4): the m+1 nodes of the
+linear finite elements move with v_j = B_j(x) ẋ (eq. 13, 15, 16), B_j = ∂r_j/∂x, so
+
+    T_FEM = ½ ẋᵀ Bᵀ M_FEM B ẋ    (eq. 17-18),
+
+plus, with rotary inertia, the section's polar inertia ρJ spinning at
+ω_s(y) = ½(u·ẇ − w·u̇) + Θ(y)·ȧ:  T_rot = ½ ρJ ∫₀ˡ ω_s² dy, integrated exactly from l, ∫Θ dy and
+∫ΘᵀΘ dy. The quadratic-velocity force is Lagrange's, Q_v = ∂T/∂x − (∂²T/∂ẋ∂x) ẋ: for the
+FEM part it is −Bᵀ M_FEM Ḃ ẋ (eq. 19), exact because B is the Jacobian of the nodal positions,
+written out since it is far smaller than its automatic derivative; for the rotary part it
+is taken by automatic differentiation of T_rot. Elastic force Q_e = −K (a − a0) (eq. 6-7),
+damping Q_d = −C ȧ (eq. 20 or Kelvin–Voigt), distributed load Q_f = ∫ (∂r/∂x)ᵀ f dy for a
+uniform global f (eq. 21).
+
+:func:`load_kernels` is the one entry point. A warm load reads the compiled libraries and the
+stored arrays from the cache and does not import SymPy; only a miss derives the modal basis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from typing import TYPE_CHECKING, Literal
+
+import casadi as ca
+import numpy as np
+
+from derivation.codegen import CompileOptions, LibraryRecord, cache_key, load_or_build
+
+if TYPE_CHECKING:
+    from derivation.basis import ModalBasis, ModeCounts, SubstructureProperties
+
+#: number of natural coordinates of one section, [r, u, v, w]
+SECTION_SIZE = 12
+
+#: kernel names, in the order of docs/coordinates.md ("Kernel interface")
+KERNEL_NAMES = (
+    "mass",
+    "mass_product_jacobian",
+    "inertial",
+    "elastic",
+    "damping",
+    "load",
+    "constraints",
+    "constraint_terms",
+    "constraint_hessian",
+    "kinetic_energy",
+    "strain_energy",
+    "centreline",
+)
+
+DampingLaw = Literal["modal", "kelvin-voigt", "none"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class KernelConfig:
+    """Everything that defines one set of substructure kernels."""
+
+    #: geometry and material data of one substructure (SI)
+    props: SubstructureProperties
+    #: numbers of dynamic modes
+    modes: ModeCounts
+    #: number m of linear finite elements of the velocity interpolation (MODEL.md §4)
+    n_fe: int = 10
+    #: number n of substructures the kernels are mapped over
+    n_substructures: int = 1
+    #: include the sections' polar rotary inertia ρJ (MODEL.md §4)
+    rotary_inertia: bool = True
+    #: internal damping law (MODEL.md §3)
+    damping_law: DampingLaw = "modal"
+    #: modal damping ratio ξ (-) for "modal", β (s) for "kelvin-voigt", ignored for "none"
+    damping_value: float = 0.05
+    #: number of equally spaced centreline stations per substructure, ends included
+    n_plot: int = 11
+
+    def __post_init__(self) -> None:
+        if self.n_fe < 1 or self.n_substructures < 1 or self.n_plot < 2:
+            raise ValueError("need n_fe >= 1, n_substructures >= 1 and n_plot >= 2")
+        if self.damping_law not in ("modal", "kelvin-voigt", "none"):
+            raise ValueError(f"unknown damping law {self.damping_law!r}")
+
+    def key_parts(self) -> dict[str, object]:
+        """What of this configuration changes the generated code (n is applied at load)."""
+        return {
+            "props": asdict(self.props),
+            "modes": asdict(self.modes),
+            "n_fe": self.n_fe,
+            "rotary_inertia": self.rotary_inertia,
+            "damping_law": self.damping_law,
+            "damping_value": self.damping_value if self.damping_law != "none" else 0.0,
+            "n_plot": self.n_plot,
+        }
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class KernelData:
+    """The numeric arrays of the modal basis that the kernels are built from (SI)."""
+
+    #: substructure length l, m
+    length: float
+    #: polar rotary inertia per unit length ρJ, kg·m; zero without rotary inertia
+    rho_J: float
+    #: node coordinates y_j, (m+1,), m
+    node_y: np.ndarray
+    #: modes at the nodes, (m+1, 3, n_a): u_f(y_j) = node_shapes[j] @ a, frame components
+    node_shapes: np.ndarray
+    #: scalar linear-element mass matrix, (m+1, m+1), kg (⊗ I₃ implied)
+    fe_mass: np.ndarray
+    #: modal stiffness K, (n_a, n_a) (eq. 7)
+    stiffness: np.ndarray
+    #: modal damping matrix C, (n_a, n_a) (eq. 20)
+    damping: np.ndarray
+    #: ∫₀ˡ Θ dy, (n_a,), m
+    twist_integral: np.ndarray
+    #: ∫₀ˡ ΘᵀΘ dy, (n_a, n_a), m
+    twist_gram: np.ndarray
+    #: ∫₀ˡ S dy, (3, n_a), m
+    load_integral: np.ndarray
+    #: ∫₀ˡ ȳ dy, (3,), m²
+    frame_load_integral: np.ndarray
+    #: modes at the plot stations, (n_plot, 3, n_a)
+    plot_shapes: np.ndarray
+    #: plot stations y_k, (n_plot,), m
+    plot_y: np.ndarray
+
+    @property
+    def n_amplitudes(self) -> int:
+        """n_a, amplitudes per substructure."""
+        return self.stiffness.shape[0]
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Field name -> array, for the cache."""
+        return {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> KernelData:
+        """Inverse of :meth:`to_arrays`."""
+        values = {f.name: arrays[f.name] for f in fields(cls)}
+        values["length"] = float(values["length"])
+        values["rho_J"] = float(values["rho_J"])
+        return cls(**values)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Kernels:
+    """The kernels of one configuration, each mapped over its n substructures.
+
+    Every Function takes its inputs stacked as columns (``x`` is b×n) and concatenates matrix
+    outputs horizontally (``M`` is b×(b·n)); names as in docs/coordinates.md. Call by keyword,
+    e.g. ``kernels.inertial(x=X, xd=XD)["Qv"]``, or positionally.
+    """
+
+    config: KernelConfig
+    #: the numeric basis data the kernels were built from
+    data: KernelData
+    mass: ca.Function
+    mass_product_jacobian: ca.Function
+    inertial: ca.Function
+    elastic: ca.Function
+    damping: ca.Function
+    load: ca.Function
+    constraints: ca.Function
+    constraint_terms: ca.Function
+    constraint_hessian: ca.Function
+    kinetic_energy: ca.Function
+    strain_energy: ca.Function
+    centreline: ca.Function
+    #: cache key ("" for the uncompiled fallback)
+    key: str
+    #: True for compiled C, False for the SX fallback
+    compiled: bool
+    #: kernel name -> compiled library record (empty for the fallback)
+    records: dict[str, LibraryRecord]
+    #: True when this load reused the cache
+    reused: bool
+    _numeric: dict[str, NumericFunction] = field(default_factory=dict, repr=False)
+
+    @property
+    def n_amplitudes(self) -> int:
+        """n_a, amplitudes per substructure."""
+        return self.data.n_amplitudes
+
+    def evaluate(self, name: str, **inputs: np.ndarray) -> dict[str, np.ndarray]:
+        """Evaluate kernel ``name`` on NumPy arrays through preallocated buffers.
+
+        The fast path: it skips CasADi's argument conversion (≈ 0.1–1 ms per call). Inputs
+        by name, shaped as the mapped Function's (e.g. ``x`` b×n); returns fresh arrays.
+        """
+        numeric = self._numeric.get(name)
+        if numeric is None:
+            numeric = NumericFunction(getattr(self, name))
+            self._numeric[name] = numeric
+        return numeric(**inputs)
+
+    @property
+    def block_size(self) -> int:
+        """b = 12 + n_a, length of a substructure's local vector x."""
+        return SECTION_SIZE + self.data.n_amplitudes
+
+
+class NumericFunction:
+    """A casadi Function with dense inputs and outputs, evaluated on NumPy buffers."""
+
+    def __init__(self, function: ca.Function) -> None:
+        self.function = function
+        self._in_shapes = {function.name_in(i): function.size_in(i) for i in range(function.n_in())}
+        self._out_shapes = [function.size_out(i) for i in range(function.n_out())]
+        self._names_out = function.name_out()
+        self._inputs = [np.zeros(int(np.prod(shape))) for shape in self._in_shapes.values()]
+        self._outputs = [np.zeros(int(np.prod(shape))) for shape in self._out_shapes]
+        if any(function.nnz_out(i) != o.size for i, o in enumerate(self._outputs)):
+            raise ValueError(f"{function.name()}: outputs must be dense")
+        self._buffer, self._evaluate = function.buffer()
+        for i, array in enumerate(self._inputs):
+            self._buffer.set_arg(i, memoryview(array))
+        for i, array in enumerate(self._outputs):
+            self._buffer.set_res(i, memoryview(array))
+
+    def __call__(self, **inputs: np.ndarray) -> dict[str, np.ndarray]:
+        if inputs.keys() != self._in_shapes.keys():
+            raise TypeError(f"{self.function.name()} takes {list(self._in_shapes)}")
+        for (name, shape), target in zip(self._in_shapes.items(), self._inputs, strict=True):
+            value = np.asarray(inputs[name], dtype=float)
+            if value.shape != shape and not (shape[1] == 1 and value.shape == shape[:1]):
+                raise ValueError(f"{name}: expected shape {shape}, got {value.shape}")
+            target[:] = value.ravel(order="F")
+        self._evaluate()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"{self.function.name()} failed with code {self._buffer.ret()}")
+        return {
+            name: array.reshape(shape, order="F").copy()
+            for name, array, shape in zip(
+                self._names_out, self._outputs, self._out_shapes, strict=True
+            )
+        }
+
+
+def load_kernels(
+    config: KernelConfig, *, options: CompileOptions | None = None, force: bool = False
+) -> Kernels:
+    """Load (or on a miss derive, generate, compile and cache) the kernels of ``config``.
+
+    Parameters
+    ----------
+    config
+        The configuration.
+    options
+        C compiler options (default: :class:`CompileOptions`, -O1).
+    force
+        Rebuild even when the cache holds a valid entry.
+    """
+    options = options or CompileOptions()
+    key = cache_key(config.key_parts(), options)
+
+    def build() -> tuple[list[ca.Function], dict[str, np.ndarray]]:
+        data = kernel_data(config)
+        return build_functions(data), data.to_arrays()
+
+    loaded = load_or_build(key, build, options=options, force=force)
+    data = KernelData.from_arrays(dict(loaded.arrays))
+    n = config.n_substructures
+    mapped = {name: loaded.functions[name].map(n) for name in KERNEL_NAMES}
+    return Kernels(
+        config=config,
+        data=data,
+        key=loaded.key,
+        compiled=loaded.compiled,
+        records=dict(loaded.records),
+        reused=loaded.reused,
+        **mapped,
+    )
+
+
+def kernel_data(config: KernelConfig) -> KernelData:
+    """Derive the modal basis of ``config`` (SymPy) and take the arrays the kernels need."""
+    from derivation.basis import modal_basis
+
+    basis: ModalBasis = modal_basis(config.props, config.modes, config.n_fe)
+    length = float(config.props.length)
+    plot_s = np.linspace(0.0, 1.0, config.n_plot)
+    if config.damping_law == "modal":
+        damping = basis.damping_matrix(
+            "modal", ratio=config.damping_value, rotary_inertia=config.rotary_inertia
+        )
+    elif config.damping_law == "kelvin-voigt":
+        damping = basis.damping_matrix("kelvin_voigt", beta=config.damping_value)
+    else:
+        damping = np.zeros_like(basis.stiffness)
+    return KernelData(
+        length=length,
+        rho_J=float(config.props.rho_J) if config.rotary_inertia else 0.0,
+        node_y=np.asarray(basis.node_y, dtype=float),
+        node_shapes=np.asarray(basis.node_shapes, dtype=float),
+        fe_mass=np.asarray(basis.fe_mass, dtype=float),
+        stiffness=np.asarray(basis.stiffness, dtype=float),
+        damping=np.asarray(damping, dtype=float),
+        twist_integral=np.asarray(basis.twist_integral, dtype=float),
+        twist_gram=np.asarray(basis.twist_gram, dtype=float),
+        load_integral=np.asarray(basis.load_integral, dtype=float),
+        frame_load_integral=np.asarray(basis.frame_load_integral, dtype=float),
+        plot_shapes=np.asarray(basis.shapes_at(plot_s), dtype=float),
+        plot_y=plot_s * length,
+    )
+
+
+def build_functions(data: KernelData) -> list[ca.Function]:
+    """The SX Functions of one substructure, in the order of :data:`KERNEL_NAMES`."""
+    b = SECTION_SIZE + data.n_amplitudes
+    x = ca.SX.sym("x", b)
+    xd = ca.SX.sym("xd", b)
+    a_in = ca.SX.sym("a", b)
+    a0 = ca.SX.sym("a0", data.n_amplitudes)
+    f = ca.SX.sym("f", 3)
+    y = ca.SX.sym("y", b + SECTION_SIZE)
+    yd = ca.SX.sym("yd", b + SECTION_SIZE)
+    lam = ca.SX.sym("lam", SECTION_SIZE)
+
+    M = mass_matrix(x, data)
+    T = kinetic_energy(x, xd, data)
+    Qv = quadratic_velocity_force(x, xd, data)
+    Qe = elastic_force(x, a0, data)
+    U = -0.5 * ca.dot(Qe[SECTION_SIZE:], x[SECTION_SIZE:] - a0)
+    Qd = ca.vertcat(ca.SX.zeros(SECTION_SIZE), -ca.mtimes(ca.DM(data.damping), xd[SECTION_SIZE:]))
+    Qf = load_force(x, f, data)
+    phi = constraint_residuals(y, data.length)
+    phi_y = ca.jacobian(phi, y)
+    gamma = ca.jtimes(ca.mtimes(phi_y, yd), y, yd)
+    H = ca.hessian(ca.dot(lam, phi), y)[0]
+    Ma = ca.mtimes(M, a_in)
+
+    def kernel(name, inputs, outputs):
+        names_in = list(inputs)
+        names_out = list(outputs)
+        expressions = ca.cse([ca.densify(e) for e in outputs.values()])
+        return ca.Function(name, list(inputs.values()), expressions, names_in, names_out)
+
+    return [
+        kernel("mass", {"x": x}, {"M": M}),
+        kernel("mass_product_jacobian", {"x": x, "a": a_in}, {"dMa_dx": ca.jacobian(Ma, x)}),
+        kernel(
+            "inertial",
+            {"x": x, "xd": xd},
+            {"Qv": Qv, "dQv_dx": ca.jacobian(Qv, x), "dQv_dxd": ca.jacobian(Qv, xd)},
+        ),
+        kernel("elastic", {"x": x, "a0": a0}, {"Qe": Qe, "dQe_dx": ca.jacobian(Qe, x)}),
+        kernel("damping", {"xd": xd}, {"Qd": Qd, "dQd_dxd": ca.jacobian(Qd, xd)}),
+        kernel("load", {"x": x, "f": f}, {"Qf": Qf, "dQf_dx": ca.jacobian(Qf, x)}),
+        kernel("constraints", {"y": y}, {"phi": phi, "phi_y": phi_y}),
+        kernel("constraint_terms", {"y": y, "yd": yd}, {"gamma": gamma}),
+        kernel("constraint_hessian", {"y": y, "lam": lam}, {"H": H}),
+        kernel("kinetic_energy", {"x": x, "xd": xd}, {"T": T}),
+        kernel("strain_energy", {"x": x, "a0": a0}, {"U": U}),
+        kernel("centreline", {"x": x}, {"r": centreline_points(x, data)}),
+    ]
+
+
+def _split(x: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(r, A = [u v w], a) of a local vector x = [r, u, v, w, a, ...]."""
+    rotation = ca.horzcat(x[3:6], x[6:9], x[9:12])
+    return x[0:3], rotation, x[SECTION_SIZE:]
+
+
+def _frame_offset(y: float, shapes: np.ndarray, a: ca.SX) -> ca.SX:
+    """ȳ + S(y) a: a point of the centreline in frame components (eq. 1-2), m."""
+    return ca.DM([0.0, y, 0.0]) + ca.mtimes(ca.DM(shapes), a)
+
+
+def nodal_velocity_matrix(x: ca.SX, data: KernelData) -> ca.SX:
+    """B(x), (3(m+1), b): the stacked v_j = B_j ẋ (eq. 15-16), B_j = ∂r_j/∂x."""
+    _, rotation, a = _split(x)
+    eye = ca.SX.eye(3)
+    rows = []
+    for y_j, shapes in zip(data.node_y, data.node_shapes, strict=True):
+        c = _frame_offset(float(y_j), shapes, a)
+        rows.append(
+            ca.horzcat(eye, c[0] * eye, c[1] * eye, c[2] * eye, ca.mtimes(rotation, shapes))
+        )
+    return ca.vertcat(*rows)
+
+
+def nodal_velocity_rate(xd: ca.SX, data: KernelData) -> ca.SX:
+    """Ḃ ẋ, (3(m+1),): Ḃ_j ẋ = 2 [u̇ v̇ ẇ] S_j ȧ (eq. 19), m/s²."""
+    _, rotation_rate, ad = _split(xd)
+    return ca.vertcat(
+        *[2.0 * ca.mtimes(rotation_rate, ca.mtimes(ca.DM(S), ad)) for S in data.node_shapes]
+    )
+
+
+def _spin_rate_gradient(x: ca.SX) -> ca.SX:
+    """h(x), (b,): ½(u·ẇ − w·u̇) = h·ẋ, the frame's spin rate about v (MODEL.md §4)."""
+    u, w = x[3:6], x[9:12]
+    n_a = x.numel() - SECTION_SIZE
+    return ca.vertcat(ca.SX.zeros(3), -0.5 * w, ca.SX.zeros(3), 0.5 * u, ca.SX.zeros(n_a))
+
+
+def mass_matrix(x: ca.SX, data: KernelData) -> ca.SX:
+    """M(x) = Bᵀ M_FEM B (eq. 18) + the section rotary-inertia mass, (b, b), kg.
+
+    Built from its upper triangle, so that it is symmetric to the last bit.
+    """
+    B = nodal_velocity_matrix(x, data)
+    M = ca.mtimes(B.T, ca.mtimes(_sparse(np.kron(data.fe_mass, np.eye(3))), B))
+    if data.rho_J != 0.0:
+        h = _spin_rate_gradient(x)
+        tau = ca.vertcat(ca.DM.zeros(SECTION_SIZE), ca.DM(data.twist_integral))
+        gram = ca.diagcat(ca.DM.zeros(SECTION_SIZE, SECTION_SIZE), ca.DM(data.twist_gram))
+        rotary = data.length * ca.mtimes(h, h.T) + ca.mtimes(h, tau.T)
+        M = M + data.rho_J * (rotary + ca.mtimes(tau, h.T) + gram)
+    return ca.triu(M) + ca.triu(M, False).T
+
+
+def kinetic_energy(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:
+    """T(x, ẋ) = ½ vᵀ M_FEM v (eq. 17) + T_rot (MODEL.md §4), J."""
+    v = ca.mtimes(nodal_velocity_matrix(x, data), xd)
+    T = 0.5 * ca.dot(v, ca.mtimes(_sparse(np.kron(data.fe_mass, np.eye(3))), v))
+    return T + rotary_kinetic_energy(x, xd, data)
+
+
+def rotary_kinetic_energy(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:
+    """T_rot = ½ ρJ ∫₀ˡ ω_s² dy, ω_s = ½(u·ẇ − w·u̇) + Θ(y)·ȧ (MODEL.md §4), J."""
+    spin = ca.dot(_spin_rate_gradient(x), xd)
+    ad = xd[SECTION_SIZE:]
+    twist = ca.dot(ca.DM(data.twist_integral), ad)
+    quadratic = ca.dot(ad, ca.mtimes(ca.DM(data.twist_gram), ad))
+    return 0.5 * data.rho_J * (data.length * spin**2 + 2.0 * spin * twist + quadratic)
+
+
+def quadratic_velocity_force(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:
+    """Q_v(x, ẋ), (b,), N (or N·m per amplitude unit).
+
+    Line part −Bᵀ M_FEM Ḃ ẋ with Ḃ_j ẋ = 2 [u̇ v̇ ẇ] S_j ȧ (eq. 19); rotary part from
+    Lagrange's equations by automatic differentiation, ∂T_rot/∂x − (∂²T_rot/∂ẋ∂x) ẋ.
+    """
+    B = nodal_velocity_matrix(x, data)
+    MF = _sparse(np.kron(data.fe_mass, np.eye(3)))
+    Qv = -ca.mtimes(B.T, ca.mtimes(MF, nodal_velocity_rate(xd, data)))
+    if data.rho_J == 0.0:
+        return Qv
+    T_rot = rotary_kinetic_energy(x, xd, data)
+    return Qv + ca.gradient(T_rot, x) - ca.jtimes(ca.gradient(T_rot, xd), x, xd)
+
+
+def elastic_force(x: ca.SX, a0: ca.SX, data: KernelData) -> ca.SX:
+    """Q_e = [0, −K (a − a0)], (b,), N or N·m (eq. 6-7)."""
+    a = x[SECTION_SIZE:]
+    return ca.vertcat(ca.SX.zeros(SECTION_SIZE), -ca.mtimes(ca.DM(data.stiffness), a - a0))
+
+
+def load_force(x: ca.SX, f: ca.SX, data: KernelData) -> ca.SX:
+    """Q_f = ∫₀ˡ (∂r/∂x)ᵀ f dy for a uniform global force per unit length f (eq. 21), N."""
+    _, rotation, a = _split(x)
+    c = ca.DM(data.frame_load_integral) + ca.mtimes(ca.DM(data.load_integral), a)
+    modal = ca.mtimes(ca.DM(data.load_integral).T, ca.mtimes(rotation.T, f))
+    return ca.vertcat(data.length * f, c[0] * f, c[1] * f, c[2] * f, modal)
+
+
+def constraint_residuals(y: ca.SX, length: float) -> ca.SX:
+    """Φ of one substructure, (12,), on y = [p, a, p_end] (docs/coordinates.md)."""
+    r, u, v, w = y[0:3], y[3:6], y[6:9], y[9:12]
+    a = y[SECTION_SIZE:-SECTION_SIZE]
+    end = y[-SECTION_SIZE:]
+    r_e, u_e, v_e, w_e = end[0:3], end[3:6], end[6:9], end[9:12]
+    d = r_e - r
+    phi_x = 0.5 * (ca.dot(w, v_e) - ca.dot(v, w_e))
+    phi_y = 0.5 * (ca.dot(u, w_e) - ca.dot(w, u_e))
+    phi_z = 0.5 * (ca.dot(v, u_e) - ca.dot(u, v_e))
+    return ca.vertcat(
+        a[0] - ca.dot(u, d),
+        a[1] - ca.dot(w, d),
+        a[2] - (ca.dot(v, d) - length),
+        a[3] + phi_z,
+        a[4] - phi_x,
+        a[5] - phi_y,
+        0.5 * (ca.dot(u_e, u_e) - 1.0),
+        0.5 * (ca.dot(v_e, v_e) - 1.0),
+        0.5 * (ca.dot(w_e, w_e) - 1.0),
+        ca.dot(u_e, v_e),
+        ca.dot(v_e, w_e),
+        ca.dot(w_e, u_e),
+    )
+
+
+def centreline_points(x: ca.SX, data: KernelData) -> ca.SX:
+    """r(y_k) = r + A (ȳ_k + S(y_k) a) at the plot stations, (3, n_plot), m (eq. 1)."""
+    r, rotation, a = _split(x)
+    points = [
+        r + ca.mtimes(rotation, _frame_offset(float(y_k), shapes, a))
+        for y_k, shapes in zip(data.plot_y, data.plot_shapes, strict=True)
+    ]
+    return ca.horzcat(*points)
+
+
+def _sparse(matrix: np.ndarray) -> ca.DM:
+    """A DM keeping only the nonzero entries of ``matrix``."""
+    rows, cols = np.nonzero(matrix)
+    return ca.DM.triplet(rows.tolist(), cols.tolist(), matrix[rows, cols].tolist(), *matrix.shape)
