@@ -20,7 +20,6 @@ import sympy as sp
 
 from derivation import integrals
 from derivation.modes import (
-    ModeCounts,
     Slot,
     amplitude_slots,
     bending_symbols,
@@ -30,6 +29,7 @@ from derivation.modes import (
     l,
     s,
 )
+from derivation.parameters import ModeCounts, SubstructureProperties
 
 __all__ = ["ModalBasis", "ModeCounts", "SubstructureProperties", "SymbolicBasis", "modal_basis",
            "symbolic_basis"]
@@ -37,31 +37,6 @@ __all__ = ["ModalBasis", "ModeCounts", "SubstructureProperties", "SymbolicBasis"
 #: Material symbols of the symbolic matrices (values from SubstructureProperties).
 MATERIAL_SYMBOLS = {name: sp.Symbol(name, positive=True)
                     for name in ("EI_x", "EI_z", "EA", "GJ", "rho_A")}
-
-
-@dataclass(frozen=True, kw_only=True)
-class SubstructureProperties:
-    """Geometry and section properties of one substructure (SI units)."""
-
-    #: Substructure length l (m).
-    length: float
-    #: Bending stiffness for bending along u, EI_x (N m²).
-    EI_x: float
-    #: Bending stiffness for bending along w, EI_z (N m²).
-    EI_z: float
-    #: Axial stiffness EA (N).
-    EA: float
-    #: Torsional stiffness GJ = G(I_x + I_z) (N m²).
-    GJ: float
-    #: Mass per unit length ρA (kg/m).
-    rho_A: float
-    #: Polar rotary inertia per unit length ρJ, J = I_x + I_z (kg m).
-    rho_J: float
-
-    def __post_init__(self) -> None:
-        values = (self.length, self.EI_x, self.EI_z, self.EA, self.GJ, self.rho_A)
-        if not all(v > 0 for v in values) or self.rho_J < 0:
-            raise ValueError(f"substructure properties must be positive: {self}")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -38,7 +38,7 @@ class KernelReport:
 
 def paper_config(*, tether_length: float = 30.0, n_substructures: int = 6) -> KernelConfig:
     """The paper's tether (MODEL.md §1) cut into ``n_substructures`` (lengths in m)."""
-    from derivation.basis import ModeCounts, SubstructureProperties
+    from derivation.parameters import ModeCounts, SubstructureProperties
 
     # Cu–Be tether data of Valverde et al. (2003), restated in MODEL.md §1.
     young = 132e9  # E, Pa

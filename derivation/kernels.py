@@ -34,7 +34,8 @@ import numpy as np
 from derivation.codegen import CompileOptions, LibraryRecord, cache_key, load_or_build
 
 if TYPE_CHECKING:
-    from derivation.basis import ModalBasis, ModeCounts, SubstructureProperties
+    from derivation.basis import ModalBasis
+    from derivation.parameters import ModeCounts, SubstructureProperties
 
 #: number of natural coordinates of one section, [r, u, v, w]
 SECTION_SIZE = 12

@@ -29,41 +29,14 @@ from dataclasses import dataclass
 import mpmath
 import sympy as sp
 
+from derivation.parameters import ModeCounts
+
 #: Dimensionless axial coordinate s = y / l.
 s = sp.Symbol("s", real=True)
 #: Substructure length l (m).
 l = sp.Symbol("l", positive=True)
 
 _y = sp.Symbol("y", real=True)
-
-
-@dataclass(frozen=True, kw_only=True)
-class ModeCounts:
-    """Dynamic mode counts of one substructure (docs/coordinates.md, amplitude slots)."""
-
-    #: Clamped–clamped bending modes along u (governed by EI_x).
-    bending_u: int = 2
-    #: Clamped–clamped bending modes along w (governed by EI_z).
-    bending_w: int = 2
-    #: Fixed–fixed axial modes.
-    axial: int = 2
-    #: Fixed–fixed torsion modes.
-    torsion: int = 2
-
-    def __post_init__(self) -> None:
-        counts = (self.bending_u, self.bending_w, self.axial, self.torsion)
-        if any(not isinstance(c, int) or c < 0 for c in counts):
-            raise ValueError(f"mode counts must be non-negative integers, got {counts}")
-
-    @property
-    def n_amplitudes(self) -> int:
-        """Number of amplitudes n_a: 6 static + all dynamic modes."""
-        return 6 + self.bending_u + self.bending_w + self.axial + self.torsion
-
-    @property
-    def n_bending(self) -> int:
-        """Number of distinct clamped–clamped roots needed (u and w share them)."""
-        return max(self.bending_u, self.bending_w)
 
 
 @dataclass(frozen=True, kw_only=True)
