@@ -25,8 +25,10 @@ iteration, while at convergence Φ → 0 and the two agree.
 The factorisation of f_q is kept across iterations and steps (modified Newton) and renewed at
 the current iterate when a correction shrinks by less than ``contraction_limit``. When one kept
 from an earlier step makes the residual grow, that correction is undone and the tangent
-renewed; the next 1, 2, 4, … (≤ 32) steps then start with a fresh tangent, the count doubling
-while reuse keeps failing and resetting when it works.
+renewed. A step that began with a kept factorisation and had to renew it counts as a failed
+reuse: the next 1, 2, 4, … (≤ 32) steps then start with a fresh tangent, the count doubling
+while reuse keeps failing and resetting when a step converges on a kept one alone: where kept
+tangents go stale within a step, nearly every step soon starts with a fresh one.
 
 After convergence the velocities and accelerations are projected, in the metric
 W = M + (Δt/2) C_t + (Δt²/4) K_t (of the current factorisation), onto
@@ -164,6 +166,7 @@ def step(
     lam = state.lam
     if tangent.dt != dt or tangent.skip_reuse():
         tangent.invalidate()
+    reused = tangent.solve is not None  # this step begins with a kept factorisation
     factorisations = tangent.factorisations
     iterations = 0
     dq_norm = phi_norm = r_norm_back = np.inf
@@ -204,13 +207,10 @@ def step(
                 raise failure("non-finite Newton residual")
             if not fresh and r_norm > r_norm_back:
                 # a factorisation from an earlier step made things worse: back to the last
-                # iterate, a fresh tangent there, and none reused for the next few steps
+                # iterate and a fresh tangent there
                 q, qd, qdd, lam, M, Phi_q, r, r_norm = back
                 dq_norm, slow = np.inf, False
                 tangent.invalidate()
-                tangent.reject_reuse()
-            elif iterations == 1 and not fresh:
-                tangent.accept_reuse()
             back = (q, qd, qdd, lam, M, Phi_q, r, r_norm)
             r_norm_back = r_norm
             if tangent.solve is None:
@@ -232,11 +232,17 @@ def step(
                 system, q=q, qd=qd, qdd=qdd, t=t1, lam=lam,
                 M=system.mass(q), Phi_q=Phi_q, dt=dt, alpha=alpha,
             )  # fmt: skip
+        if reused and tangent.factorisations == factorisations:
+            tangent.accept_reuse()
+        elif reused:
+            tangent.reject_reuse()
         W = tangent.weight
         abar = h * alpha
+        Phi_qT = Phi_q.T
         qd, tangent.sigma_v, n_velocity, velocity_residual, ok = augmented_projection(
             tangent.solve, W, Phi_q, W @ qd, qd, system.constraint_time_derivative(q, t1),
             abar, options.velocity_tol, options.max_projection_iterations, tangent.sigma_v,
+            Phi_qT,
         )  # fmt: skip
         if not ok:
             raise failure(f"velocity projection stalled at {velocity_residual:.3g}")
@@ -244,6 +250,7 @@ def step(
             tangent.solve, W, Phi_q, W @ qdd, qdd,
             system.constraint_acceleration_terms(q, qd, t1),
             abar, options.acceleration_tol, options.max_projection_iterations, tangent.sigma_a,
+            Phi_qT,
         )  # fmt: skip
         if not ok:
             raise failure(f"acceleration projection stalled at {acceleration_residual:.3g}")

@@ -6,9 +6,22 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import lapack
 from scipy.sparse.linalg import splu
 
-__all__ = ["augmented_projection", "factorise", "max_abs", "penalty_matrix"]
+__all__ = [
+    "BandedLU",
+    "augmented_projection",
+    "factorise",
+    "max_abs",
+    "penalty_matrix",
+]
+
+#: a pattern is factorised as a band matrix (LAPACK gbtrf) when its band storage
+#: (2 k_l + k_u + 1) · n is at most this many times its number of nonzeros, or when n is at
+#: most ``BAND_DENSE_SIZE`` (then even a full band is a small dense LU); SuperLU otherwise
+BAND_STORAGE_RATIO = 8
+BAND_DENSE_SIZE = 64
 
 
 def max_abs(x: np.ndarray) -> float:
@@ -31,6 +44,56 @@ def factorise(A: sp.spmatrix) -> Callable[[np.ndarray], np.ndarray]:
         raise ArithmeticError(f"tangent factorisation failed: {error}") from error
 
 
+class BandedLU:
+    """Band storage of a fixed sparsity pattern and its LU factorisation (LAPACK gbtrf).
+
+    Parameters
+    ----------
+    rows, cols
+        the pattern's entries (unique), (nnz,) each, of an (n, n) matrix.
+    n
+        the order of the matrix.
+    """
+
+    __slots__ = ("kl", "ku", "n", "_flat")
+
+    def __init__(self, rows: np.ndarray, cols: np.ndarray, n: int) -> None:
+        offset = np.asarray(rows) - np.asarray(cols)
+        #: lower and upper bandwidths
+        self.kl = int(max(offset.max(initial=0), 0))
+        self.ku = int(max(-offset.min(initial=0), 0))
+        self.n = n
+        # entry (i, j) lives at ab[k_l + k_u + i − j, j] (LAPACK gbtrf layout)
+        self._flat = (self.kl + self.ku + offset) * n + np.asarray(cols)
+
+    @classmethod
+    def suits(cls, rows: np.ndarray, cols: np.ndarray, n: int) -> bool:
+        """Whether band storage pays for this pattern (``BAND_STORAGE_RATIO``)."""
+        offset = np.asarray(rows) - np.asarray(cols)
+        storage = (2 * max(offset.max(initial=0), 0) - min(offset.min(initial=0), 0) + 1) * n
+        return bool(n <= BAND_DENSE_SIZE or storage <= BAND_STORAGE_RATIO * offset.size)
+
+    def factorise(self, data: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """x ↦ A⁻¹ x for the matrix A with values ``data`` on the pattern (partial pivoting);
+        a singular A raises :class:`ArithmeticError`."""
+        ab = np.zeros((2 * self.kl + self.ku + 1) * self.n)
+        ab[self._flat] = data
+        lu, pivots, info = lapack.dgbtrf(
+            ab.reshape(-1, self.n), self.kl, self.ku, overwrite_ab=True
+        )
+        if info != 0:
+            raise ArithmeticError(f"tangent factorisation failed: gbtrf info = {info}")
+        kl, ku = self.kl, self.ku
+
+        def solve(b: np.ndarray) -> np.ndarray:
+            x, status = lapack.dgbtrs(lu, kl, ku, b, pivots)
+            if status != 0:
+                raise ArithmeticError(f"band solve failed: gbtrs info = {status}")
+            return x
+
+        return solve
+
+
 def augmented_projection(
     solve: Callable[[np.ndarray], np.ndarray],
     W: sp.spmatrix,
@@ -42,19 +105,21 @@ def augmented_projection(
     tol: float,
     max_iterations: int,
     sigma: np.ndarray | None = None,
+    Phi_qT: sp.spmatrix | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int, float, bool]:
     """Solve W v + Φ_qᵀ σ = f, Φ_q v + b = 0 by the augmented-Lagrangian iteration.
 
     ``solve`` approximates (W + ᾱ Φ_qᵀΦ_q)⁻¹; ``sigma`` is the starting multiplier (zero if
     None). With f = W v* this is the W-orthogonal projection of v* onto Φ_q v + b = 0 (σ its
     multiplier); with W = M, f = Q, b = Φ̇_q q̇ + Φ̇_t it gives the accelerations and the
-    Lagrange multipliers σ = λ of eq. 23.
+    Lagrange multipliers σ = λ of eq. 23. ``Phi_qT``: Φ_qᵀ when the caller has it already.
 
     Returns
     -------
     v, sigma, iterations, max|Φ_q v + b|, converged
     """
-    Phi_qT = Phi_q.T
+    if Phi_qT is None:
+        Phi_qT = Phi_q.T
     if sigma is None:
         sigma = np.zeros(Phi_q.shape[0])
     c = Phi_q @ v + b

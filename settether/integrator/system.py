@@ -62,18 +62,14 @@ class ConstrainedSystem(Protocol):
         """
         ...
 
-    def constraint_acceleration_terms(
-        self, q: np.ndarray, qd: np.ndarray, t: float
-    ) -> np.ndarray:
+    def constraint_acceleration_terms(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
         """(Φ_q q̇)_q q̇ + 2 Φ_qt q̇ + Φ_tt, (n_c,).
 
         The acceleration manifold is Φ_q q̈ + (this) = 0.
         """
         ...
 
-    def constraint_hessian_product(
-        self, q: np.ndarray, t: float, lam: np.ndarray
-    ) -> sp.spmatrix:
+    def constraint_hessian_product(self, q: np.ndarray, t: float, lam: np.ndarray) -> sp.spmatrix:
         """∂(Φ_qᵀ λ)/∂q = Σ_k λ_k ∂²Φ_k/∂q² for fixed λ, (n_q, n_q): the constraint-curvature
         term of the tangent (MODEL.md §5)."""
         ...

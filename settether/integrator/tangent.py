@@ -7,15 +7,132 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from settether.integrator.linalg import factorise, penalty_matrix
+from settether.integrator.linalg import BandedLU, factorise
 from settether.integrator.system import ConstrainedSystem
 
-__all__ = ["Tangent"]
+__all__ = ["Tangent", "TangentPattern"]
 
 
 def is_present(matrix: sp.spmatrix, n: int) -> bool:
     """Whether an optional tangent contribution is there ("an empty matrix" means absent)."""
     return matrix.shape == (n, n) and matrix.nnz > 0
+
+
+def _csr(matrix: sp.spmatrix) -> sp.csr_matrix:
+    """``matrix`` in CSR format (itself when it is already)."""
+    return matrix if matrix.format == "csr" else matrix.tocsr()
+
+
+def _keys(matrix: sp.csr_matrix) -> np.ndarray:
+    """Row-major linear indices i·n + j of a CSR matrix's stored entries, in storage order."""
+    n_rows, n_cols = matrix.shape
+    rows = np.repeat(np.arange(n_rows), np.diff(matrix.indptr))
+    return rows * n_cols + matrix.indices
+
+
+class TangentPattern:
+    """The union sparsity pattern of the tangent's terms, and where each term's entries land.
+
+    A system's matrices keep one pattern along a run (their values change, their stored
+    entries do not), so the tangent is assembled as sums of value arrays into this pattern
+    (summed duplicates included) instead of sparse-matrix arithmetic, and factorised as a band
+    matrix when its bandwidth is small (:class:`~.linalg.BandedLU`). :meth:`matches` tells
+    whether a new set of terms still has the pattern; otherwise a new one is built.
+
+    Parameters
+    ----------
+    terms
+        the tangent's matrix terms (CSR), (n, n) each, by name.
+    Phi_q
+        the constraint Jacobian (CSR), (n_c, n): the penalty term Φ_qᵀ ᾱ Φ_q is formed from
+        the dense blocks of its rows that store the same columns.
+    """
+
+    def __init__(self, terms: dict[str, sp.csr_matrix], Phi_q: sp.csr_matrix) -> None:
+        n = Phi_q.shape[1]
+        self._signatures = {
+            name: (matrix.indptr, matrix.indices)
+            for name, matrix in {**terms, "Phi_q": Phi_q}.items()
+        }
+        term_keys = {name: _keys(matrix) for name, matrix in terms.items()}
+        # penalty: Φ_qᵀ ᾱ Φ_q = Σ_G B_Gᵀ ᾱ_G B_G over the groups G of rows with the same
+        # stored columns (B_G their dense block), batched over the groups of one block shape
+        groups: dict[tuple[int, ...], list[int]] = {}
+        for k in range(Phi_q.shape[0]):
+            columns = Phi_q.indices[Phi_q.indptr[k] : Phi_q.indptr[k + 1]]
+            if columns.size:  # an empty row adds nothing
+                groups.setdefault(tuple(columns), []).append(k)
+        shapes: dict[tuple[int, int], list[tuple[tuple[int, ...], list[int]]]] = {}
+        for columns, rows in groups.items():
+            shapes.setdefault((len(rows), len(columns)), []).append((columns, rows))
+        #: per block shape: the rows (g, r) and their entries' positions in Φ_q.data (g, r, c)
+        self._blocks = []
+        block_keys = []
+        for (r, c), members in shapes.items():
+            rows = np.array([member_rows for _, member_rows in members]).reshape(-1, r)
+            positions = Phi_q.indptr[rows][:, :, None] + np.arange(c)
+            columns = np.array([member_columns for member_columns, _ in members]).reshape(-1, c)
+            keys = columns[:, :, None] * n + columns[:, None, :]
+            self._blocks.append((rows, positions))
+            block_keys.append(keys.ravel())
+        penalty_keys = np.concatenate(block_keys) if block_keys else np.zeros(0, dtype=int)
+        union = np.unique(np.concatenate([*term_keys.values(), penalty_keys]))
+        rows, cols = np.divmod(union, n)
+        #: size n and CSR structure (column indices, row pointers) of the union pattern
+        self.n = n
+        self.indices = cols
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
+        self._maps = {name: np.searchsorted(union, keys) for name, keys in term_keys.items()}
+        self._joined_maps: dict[tuple[str, ...], np.ndarray] = {}
+        self._penalty_map = np.searchsorted(union, penalty_keys)
+        self._band = BandedLU(rows, cols, n) if BandedLU.suits(rows, cols, n) else None
+
+    def matches(self, terms: dict[str, sp.csr_matrix], Phi_q: sp.csr_matrix) -> bool:
+        """Whether ``terms`` and ``Phi_q`` have exactly the stored entries of this pattern."""
+        current = {**terms, "Phi_q": Phi_q}
+        if current.keys() != self._signatures.keys():
+            return False
+        return all(
+            np.array_equal(matrix.indptr, self._signatures[name][0])
+            and np.array_equal(matrix.indices, self._signatures[name][1])
+            for name, matrix in current.items()
+        )
+
+    def values(self, terms: dict[str, tuple[float, sp.csr_matrix]]) -> np.ndarray:
+        """Σ c · (term) on the union pattern, for ``terms`` = {name: (c, matrix)}."""
+        names = tuple(terms)
+        if names not in self._joined_maps:
+            self._joined_maps[names] = np.concatenate(
+                [self._maps[name] for name in names] or [np.zeros(0, dtype=np.intp)]
+            )
+        weights = [factor * matrix.data for factor, matrix in terms.values()]
+        return np.bincount(
+            self._joined_maps[names],
+            weights=np.concatenate(weights or [np.zeros(0)]),
+            minlength=self.indices.size,
+        )
+
+    def penalty_values(self, Phi_q: sp.csr_matrix, abar: float | np.ndarray) -> np.ndarray:
+        """Φ_qᵀ ᾱ Φ_q on the union pattern, for a scalar or per-constraint ᾱ."""
+        scalar = np.ndim(abar) == 0
+        products = []
+        for rows, positions in self._blocks:
+            B = Phi_q.data[positions]
+            scaled = B * (abar if scalar else np.asarray(abar)[rows][:, :, None])
+            products.append((B.transpose(0, 2, 1) @ scaled).ravel())
+        weights = np.concatenate(products) if products else np.zeros(0)
+        return np.bincount(self._penalty_map, weights=weights, minlength=self.indices.size)
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        """The CSR matrix with values ``data`` on the union pattern."""
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+    def factorise(self, data: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """x ↦ A⁻¹ x for A with values ``data``: band LU when the pattern suits it, else
+        SuperLU; a singular A raises :class:`ArithmeticError`."""
+        if self._band is not None:
+            return self._band.factorise(data)
+        return factorise(self.matrix(data))
 
 
 class Tangent:
@@ -36,6 +153,7 @@ class Tangent:
         "_fresh_steps",
         "sigma_v",
         "sigma_a",
+        "_pattern",
     )
 
     #: longest run of steps that start with a fresh factorisation after reuse failed
@@ -46,7 +164,8 @@ class Tangent:
         self.dt: float | None = None
         #: x ↦ f_q⁻¹ x, or None when a new factorisation is due
         self.solve: Callable[[np.ndarray], np.ndarray] | None = None
-        #: W = M + (Δt/2) C_t + (Δt²/4) K_t at the factorisation's state
+        #: W = M + (Δt/2) C_t + (Δt²/4) K_t at the factorisation's state (one matrix per
+        #: sparsity pattern, its values renewed at every factorisation)
         self.weight: sp.spmatrix | None = None
         #: factorisations made so far
         self.factorisations = 0
@@ -55,6 +174,8 @@ class Tangent:
         #: multipliers of the last velocity and acceleration projections
         self.sigma_v: np.ndarray | None = None
         self.sigma_a: np.ndarray | None = None
+        #: the tangent's sparsity pattern, kept while the system's matrices keep theirs
+        self._pattern: TangentPattern | None = None
 
     def reject_reuse(self) -> None:
         """A factorisation kept from an earlier step failed: start the next steps (1, 2, 4, …
@@ -95,15 +216,25 @@ class Tangent:
         n = q.size
         h = 0.25 * dt * dt
         dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
-        W = M - (0.5 * dt) * dQ_dqd - h * dQ_dq
-        A = W + penalty_matrix(Phi_q, h * alpha)
-        dMa_dq = system.mass_product_jacobian(q, qdd)
-        if is_present(dMa_dq, n):
-            A = A + h * dMa_dq
-        H = system.constraint_hessian_product(q, t, lam)
-        if is_present(H, n):
-            A = A + h * H
-        self.solve = factorise(A)
-        self.weight = sp.csr_matrix(W)
+        weight = {"M": (1.0, M), "dQ_dqd": (-0.5 * dt, dQ_dqd), "dQ_dq": (-h, dQ_dq)}
+        extra = {
+            "dMa_dq": (h, system.mass_product_jacobian(q, qdd)),
+            "H": (h, system.constraint_hessian_product(q, t, lam)),
+        }
+        weight = {name: (c, _csr(m)) for name, (c, m) in weight.items()}
+        extra = {name: (c, _csr(m)) for name, (c, m) in extra.items() if is_present(m, n)}
+        terms = {name: m for name, (_, m) in (weight | extra).items()}
+        Phi_q = _csr(Phi_q)
+        if self._pattern is None or not self._pattern.matches(terms, Phi_q):
+            self._pattern = TangentPattern(terms, Phi_q)
+            self.weight = None
+        pattern = self._pattern
+        W = pattern.values(weight)
+        A = W + pattern.values(extra) + pattern.penalty_values(Phi_q, h * alpha)
+        self.solve = pattern.factorise(A)
+        if self.weight is None:
+            self.weight = pattern.matrix(W)
+        else:
+            self.weight.data = W
         self.dt = dt
         self.factorisations += 1
