@@ -31,12 +31,19 @@ from derivation.modes import (
 )
 from derivation.parameters import ModeCounts, SubstructureProperties
 
-__all__ = ["ModalBasis", "ModeCounts", "SubstructureProperties", "SymbolicBasis", "modal_basis",
-           "symbolic_basis"]
+__all__ = [
+    "ModalBasis",
+    "ModeCounts",
+    "SubstructureProperties",
+    "SymbolicBasis",
+    "modal_basis",
+    "symbolic_basis",
+]
 
 #: Material symbols of the symbolic matrices (values from SubstructureProperties).
-MATERIAL_SYMBOLS = {name: sp.Symbol(name, positive=True)
-                    for name in ("EI_x", "EI_z", "EA", "GJ", "rho_A")}
+MATERIAL_SYMBOLS = {
+    name: sp.Symbol(name, positive=True) for name in ("EI_x", "EI_z", "EA", "GJ", "rho_A")
+}
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -79,12 +86,12 @@ def _mode_integrals(modes: ModeCounts) -> SymbolicBasis:
     sigma = {}
     for k in range(1, modes.n_bending + 1):
         beta_k, sigma_k = bending_symbols(k)
-        sigma[sigma_k] = ((sp.cosh(beta_k) - sp.cos(beta_k))
-                          / (sp.sinh(beta_k) - sp.sin(beta_k)))
+        sigma[sigma_k] = (sp.cosh(beta_k) - sp.cos(beta_k)) / (sp.sinh(beta_k) - sp.sin(beta_k))
     return SymbolicBasis(
         slots=slots,
         stiffness=sp.ImmutableMatrix(
-            integrals.stiffness_matrix(slots, m["EI_x"], m["EI_z"], m["EA"], m["GJ"])),
+            integrals.stiffness_matrix(slots, m["EI_x"], m["EI_z"], m["EA"], m["GJ"])
+        ),
         consistent_mass=sp.ImmutableMatrix(integrals.consistent_mass_matrix(slots, m["rho_A"])),
         twist_integral=sp.ImmutableMatrix(twist_row),
         twist_gram=sp.ImmutableMatrix(twist_gram),
@@ -200,8 +207,7 @@ class ModalBasis:
     def twist_at(self, s_values: np.ndarray) -> np.ndarray:
         """Twist interpolation Θ at s = y/l: array (len(s), n_a) with θ(s) = Θ(s) @ a (rad)."""
         x = np.atleast_1d(np.asarray(s_values, dtype=float))
-        return np.stack([np.broadcast_to(f(x), x.shape) for f in self._twist_functions],
-                        axis=-1)
+        return np.stack([np.broadcast_to(f(x), x.shape) for f in self._twist_functions], axis=-1)
 
     def mass_block(self, rotary_inertia: bool = True) -> np.ndarray:
         """M_aa = modal mass block (+ ρJ ∫ΘᵀΘ dy with rotary inertia), kg per amplitude²."""
@@ -220,8 +226,14 @@ class ModalBasis:
         mu, W = mu[finite][::-1], W[:, finite][:, ::-1]
         return 1 / np.sqrt(mu), W / np.sqrt(mu)
 
-    def damping_matrix(self, law: str, *, ratio: float | None = None,
-                       beta: float | None = None, rotary_inertia: bool = True) -> np.ndarray:
+    def damping_matrix(
+        self,
+        law: str,
+        *,
+        ratio: float | None = None,
+        beta: float | None = None,
+        rotary_inertia: bool = True,
+    ) -> np.ndarray:
         """Modal damping matrix C (n_a×n_a, N s per amplitude²), Qd = −C ȧ (eq. 20).
 
         ``law="modal"``: C = M V diag(2ξω) Vᵀ M over the clamped-frame modes
@@ -260,8 +272,9 @@ DEFAULT_MODES = ModeCounts()
 
 
 @functools.lru_cache(maxsize=32)
-def modal_basis(props: SubstructureProperties, modes: ModeCounts = DEFAULT_MODES,
-                n_fe: int = 10) -> ModalBasis:
+def modal_basis(
+    props: SubstructureProperties, modes: ModeCounts = DEFAULT_MODES, n_fe: int = 10
+) -> ModalBasis:
     """Build (cached) the numeric modal basis of one substructure.
 
     Parameters
@@ -286,7 +299,8 @@ def modal_basis(props: SubstructureProperties, modes: ModeCounts = DEFAULT_MODES
         sigma_value = clamped_clamped_sigma(root, digits=digits)
         values[beta_k], values[sigma_k] = root, sigma_value
         numeric_modes[k] = clamped_clamped_stable_shape(
-            sp.Float(root, digits), sp.Float(sigma_value, digits))
+            sp.Float(root, digits), sp.Float(sigma_value, digits)
+        )
 
     numeric_slots = amplitude_slots(modes, bending_shape=numeric_modes.__getitem__)
     length = props.length
@@ -313,14 +327,14 @@ def modal_basis(props: SubstructureProperties, modes: ModeCounts = DEFAULT_MODES
         node_slopes=_frozen(at_nodes(_lambdified(slopes))),
         fe_mass=_frozen(fe_mass),
         stiffness=_frozen(_evaluate(symbolic.stiffness, values, digits)),
-        modal_mass=_frozen(_symmetric(
-            np.einsum("jci,jk,kcl->il", node_shapes, fe_mass, node_shapes))),
+        modal_mass=_frozen(
+            _symmetric(np.einsum("jci,jk,kcl->il", node_shapes, fe_mass, node_shapes))
+        ),
         consistent_mass=_frozen(_evaluate(symbolic.consistent_mass, values, digits)),
         twist_integral=_frozen(_evaluate(symbolic.twist_integral, values, digits)[0]),
         twist_gram=_frozen(_evaluate(symbolic.twist_gram, values, digits)),
         load_integral=_frozen(_evaluate(symbolic.load_integral, values, digits)),
-        frame_load_integral=_frozen(
-            _evaluate(symbolic.frame_load_integral, values, digits)[:, 0]),
+        frame_load_integral=_frozen(_evaluate(symbolic.frame_load_integral, values, digits)[:, 0]),
         bending_roots=_frozen([float(r) for r in roots]),
         symbolic=symbolic,
         _shape_functions=shape_functions,

@@ -52,10 +52,13 @@ def unit_integral(expr: sp.Expr) -> sp.Expr:
         if rate == 0:
             total += coeff / (n + 1)
         else:
-            series = sum((-1) ** k * math.factorial(n) // math.factorial(n - k) / rate ** (k + 1)
-                         for k in range(n + 1))
-            total += coeff * (sp.exp(rate) * series
-                              - (-1) ** n * math.factorial(n) / rate ** (n + 1))
+            series = sum(
+                (-1) ** k * math.factorial(n) // math.factorial(n - k) / rate ** (k + 1)
+                for k in range(n + 1)
+            )
+            total += coeff * (
+                sp.exp(rate) * series - (-1) ** n * math.factorial(n) / rate ** (n + 1)
+            )
     return total
 
 
@@ -67,8 +70,13 @@ def _mode_relations(k: int) -> tuple[sp.GroebnerBasis, dict]:
     """
     beta, sigma = bending_symbols(k)
     c, sn, h, p, t = sp.symbols(f"C_{k} S_{k} H_{k} P_{k} T_{k}")
-    relations = [c**2 + sn**2 - 1, h**2 - p**2 - 1, c * h - 1,
-                 sigma * (p - sn) - (h - c), t * (p - sn) - 1]
+    relations = [
+        c**2 + sn**2 - 1,
+        h**2 - p**2 - 1,
+        c * h - 1,
+        sigma * (p - sn) - (h - c),
+        t * (p - sn) - 1,
+    ]
     basis = sp.groebner(relations, t, sigma, h, p, c, sn, beta, order="lex", domain="QQ_I")
     return basis, {"C": c, "S": sn, "H": h, "P": p}
 
@@ -105,8 +113,13 @@ def _reduce(polynomial: sp.Expr, basis: sp.GroebnerBasis) -> sp.Expr:
     if not others:
         return basis.reduce(polynomial)[1]
     terms = sp.Poly(polynomial, *others).terms()
-    return sp.Add(*(sp.Mul(*(x**e for x, e in zip(others, monomial, strict=True)))
-                    * basis.reduce(coeff.as_expr())[1] for monomial, coeff in terms))
+    return sp.Add(
+        *(
+            sp.Mul(*(x**e for x, e in zip(others, monomial, strict=True)))
+            * basis.reduce(coeff.as_expr())[1]
+            for monomial, coeff in terms
+        )
+    )
 
 
 def vanishes_on_roots(expr: sp.Expr) -> bool:
@@ -123,7 +136,8 @@ def vanishes_on_roots(expr: sp.Expr) -> bool:
     relations = {k: _mode_relations(k) for k in modes}
     variables = {k: relations[k][1] for k in modes}
     polynomial = sp.expand(expr.rewrite(sp.exp)).replace(
-        lambda x: isinstance(x, sp.exp), lambda x: _exp_to_polynomial(x, variables))
+        lambda x: isinstance(x, sp.exp), lambda x: _exp_to_polynomial(x, variables)
+    )
     numerator, _ = sp.fraction(sp.together(sp.expand(polynomial)))
     remainder = sp.expand(numerator)
     for k in modes:
@@ -163,32 +177,43 @@ def _pair_matrix(rows: list[sp.Expr], *, prove_zero: bool = False) -> sp.Matrix:
             product = rows[i] * rows[j]
             if product != 0:
                 matrix[i, j] = matrix[j, i] = exact_integral(
-                    product, prove_zero=prove_zero and i != j)
+                    product, prove_zero=prove_zero and i != j
+                )
     return matrix
 
 
-def stiffness_matrix(slots: tuple[Slot, ...], EI_x: sp.Expr, EI_z: sp.Expr, EA: sp.Expr,
-                     GJ: sp.Expr) -> sp.Matrix:
+def stiffness_matrix(
+    slots: tuple[Slot, ...], EI_x: sp.Expr, EI_z: sp.Expr, EA: sp.Expr, GJ: sp.Expr
+) -> sp.Matrix:
     """K over the amplitudes from the strain energy (eqs. 6–7), exact.
 
     U = ½EI_x∫(u_u'')² dy + ½EI_z∫(u_w'')² dy + ½EA∫(u_v')² dy + ½GJ∫(θ')² dy, with
     d/dy = (1/l) d/ds and dy = l ds (N m², N m², N, N m², l in m).
     """
+
     def second(component: int) -> list[sp.Expr]:
         return [sp.diff(slot.shape[component], s, 2) for slot in slots]
 
     first_v = [sp.diff(slot.shape[1], s) for slot in slots]
     first_t = [sp.diff(slot.twist, s) for slot in slots]
-    return (EI_x / l**3 * _pair_matrix(second(0), prove_zero=True)
-            + EI_z / l**3 * _pair_matrix(second(2), prove_zero=True)
-            + EA / l * _pair_matrix(first_v, prove_zero=True)
-            + GJ / l * _pair_matrix(first_t, prove_zero=True))
+    return (
+        EI_x / l**3 * _pair_matrix(second(0), prove_zero=True)
+        + EI_z / l**3 * _pair_matrix(second(2), prove_zero=True)
+        + EA / l * _pair_matrix(first_v, prove_zero=True)
+        + GJ / l * _pair_matrix(first_t, prove_zero=True)
+    )
 
 
 def consistent_mass_matrix(slots: tuple[Slot, ...], rho_A: sp.Expr) -> sp.Matrix:
     """Consistent modal mass ρA ∫₀ˡ Σ_c F_ic F_jc dy (kg per amplitude²), exact."""
-    return rho_A * l * sum((_pair_matrix([slot.shape[c] for slot in slots]) for c in range(3)),
-                           sp.zeros(len(slots), len(slots)))
+    return (
+        rho_A
+        * l
+        * sum(
+            (_pair_matrix([slot.shape[c] for slot in slots]) for c in range(3)),
+            sp.zeros(len(slots), len(slots)),
+        )
+    )
 
 
 def twist_integrals(slots: tuple[Slot, ...]) -> tuple[sp.Matrix, sp.Matrix]:
@@ -200,8 +225,12 @@ def twist_integrals(slots: tuple[Slot, ...]) -> tuple[sp.Matrix, sp.Matrix]:
 
 def load_integral(slots: tuple[Slot, ...]) -> sp.Matrix:
     """∫₀ˡ S(y) dy (3×n_a, m per amplitude unit), the mode integrals of eq. 21."""
-    return sp.Matrix([[l * exact_integral(slot.shape[c]) if slot.shape[c] != 0 else 0
-                       for slot in slots] for c in range(3)])
+    return sp.Matrix(
+        [
+            [l * exact_integral(slot.shape[c]) if slot.shape[c] != 0 else 0 for slot in slots]
+            for c in range(3)
+        ]
+    )
 
 
 def frame_load_integral() -> sp.Matrix:
@@ -216,8 +245,9 @@ def fe_mass_matrix(m: int, rho_A: sp.Expr) -> sp.Matrix:
     """
     shape = sp.Matrix([1 - _element, _element])
     element = (rho_A * l / m) * (shape * shape.T).applyfunc(
-        lambda f: sp.integrate(f, (_element, 0, 1)))
+        lambda f: sp.integrate(f, (_element, 0, 1))
+    )
     matrix = sp.zeros(m + 1, m + 1)
     for e in range(m):
-        matrix[e:e + 2, e:e + 2] += element
+        matrix[e : e + 2, e : e + 2] += element
     return matrix

@@ -112,8 +112,9 @@ def clamped_clamped_problem() -> ClampedClampedProblem:
     """Solve φ'''' = β⁴ φ, φ = φ' = 0 at s = 0 and s = 1 (MODEL.md §2)."""
     beta = sp.Symbol("beta", positive=True)
     a, b, c, d = sp.symbols("A B C D")
-    general = (a * sp.cosh(beta * s) + b * sp.sinh(beta * s)
-               + c * sp.cos(beta * s) + d * sp.sin(beta * s))
+    general = (
+        a * sp.cosh(beta * s) + b * sp.sinh(beta * s) + c * sp.cos(beta * s) + d * sp.sin(beta * s)
+    )
     at_root = sp.solve([general.subs(s, 0), general.diff(s).subs(s, 0)], [c, d], dict=True)[0]
     clamped = general.subs(at_root)
     end = [clamped.subs(s, 1), clamped.diff(s).subs(s, 1) / beta]
@@ -128,8 +129,7 @@ def clamped_clamped_problem() -> ClampedClampedProblem:
 def clamped_clamped_shape(k: int) -> sp.Expr:
     """φ_k(s) with the symbols (β_k, σ_k) of :func:`bending_symbols`."""
     beta, sigma = bending_symbols(k)
-    return (sp.cosh(beta * s) - sp.cos(beta * s)
-            - sigma * (sp.sinh(beta * s) - sp.sin(beta * s)))
+    return sp.cosh(beta * s) - sp.cos(beta * s) - sigma * (sp.sinh(beta * s) - sp.sin(beta * s))
 
 
 def clamped_clamped_roots(n: int, digits: int = 40) -> tuple[mpmath.mpf, ...]:
@@ -160,8 +160,12 @@ def clamped_clamped_stable_shape(beta: sp.Expr, sigma: sp.Expr) -> sp.Expr:
     about 15 + β/ln 10 significant digits (e.g. sympy Floats) for a float-accurate ``a``.
     """
     a = (1 - sigma) * sp.exp(beta) / 2
-    return (a * sp.exp(beta * (s - 1)) + (1 + sigma) / 2 * sp.exp(-beta * s)
-            - sp.cos(beta * s) + sigma * sp.sin(beta * s))
+    return (
+        a * sp.exp(beta * (s - 1))
+        + (1 + sigma) / 2 * sp.exp(-beta * s)
+        - sp.cos(beta * s)
+        + sigma * sp.sin(beta * s)
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -36,7 +36,6 @@ class SubstructureProperties:
             raise ValueError(f"substructure properties must be positive: {self}")
 
 
-
 @dataclass(frozen=True, kw_only=True)
 class ModeCounts:
     """Dynamic mode counts of one substructure (docs/coordinates.md, amplitude slots)."""
@@ -64,4 +63,3 @@ class ModeCounts:
     def n_bending(self) -> int:
         """Number of distinct clamped–clamped roots needed (u and w share them)."""
         return max(self.bending_u, self.bending_w)
-

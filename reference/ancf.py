@@ -120,10 +120,25 @@ class SectionInertia:
 def hermite_shapes(xi: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cubic Hermite shape functions on [0, h] at ξ = x/h for (r_a, r'_a, r_b, r'_b), with
     their first and second x-derivatives."""
-    N = np.array([1 - 3 * xi**2 + 2 * xi**3, h * (xi - 2 * xi**2 + xi**3),
-                  3 * xi**2 - 2 * xi**3, h * (xi**3 - xi**2)])
-    dN = np.array([-6 * xi + 6 * xi**2, h * (1 - 4 * xi + 3 * xi**2),
-                   6 * xi - 6 * xi**2, h * (3 * xi**2 - 2 * xi)]) / h
+    N = np.array(
+        [
+            1 - 3 * xi**2 + 2 * xi**3,
+            h * (xi - 2 * xi**2 + xi**3),
+            3 * xi**2 - 2 * xi**3,
+            h * (xi**3 - xi**2),
+        ]
+    )
+    dN = (
+        np.array(
+            [
+                -6 * xi + 6 * xi**2,
+                h * (1 - 4 * xi + 3 * xi**2),
+                6 * xi - 6 * xi**2,
+                h * (3 * xi**2 - 2 * xi),
+            ]
+        )
+        / h
+    )
     d2N = np.array([-6 + 12 * xi, h * (-4 + 6 * xi), 6 - 12 * xi, h * (6 * xi - 2)]) / h**2
     return N, dN, d2N
 
@@ -148,12 +163,14 @@ def _measure_forms(rows: dict[str, np.ndarray]) -> np.ndarray:
     def sym(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.outer(a, b) + np.outer(b, a)
 
-    return np.array([
-        np.outer(rows["r1"], rows["r1"]),
-        sym(rows["u"], rows["r2"]),
-        sym(rows["w"], rows["r2"]),
-        0.5 * (sym(rows["w1"], rows["u"]) - sym(rows["u1"], rows["w"])),
-    ])
+    return np.array(
+        [
+            np.outer(rows["r1"], rows["r1"]),
+            sym(rows["u"], rows["r2"]),
+            sym(rows["w"], rows["r2"]),
+            0.5 * (sym(rows["w1"], rows["u"]) - sym(rows["u1"], rows["w"])),
+        ]
+    )
 
 
 def gauss(n: int, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -230,9 +247,11 @@ class Element:
         m8, load = np.zeros((8, 8)), np.zeros(8)
         for xi, w in zip(*gauss(n_points, self.h), strict=True):
             rows = _slot_rows(xi, self.h)
-            m8 += w * (inertia.rho_A * np.outer(rows["r"], rows["r"])
-                       + inertia.rho_I_x * np.outer(rows["u"], rows["u"])
-                       + inertia.rho_I_z * np.outer(rows["w"], rows["w"]))
+            m8 += w * (
+                inertia.rho_A * np.outer(rows["r"], rows["r"])
+                + inertia.rho_I_x * np.outer(rows["u"], rows["u"])
+                + inertia.rho_I_z * np.outer(rows["w"], rows["w"])
+            )
             load += w * rows["r"]
         return np.kron(m8, np.eye(3)), load
 
@@ -252,8 +271,7 @@ class Element:
     def mass(self) -> sp.csc_matrix:
         """The constant mass matrix of the beam, n_q × n_q."""
         data = np.broadcast_to(self._mass_e.ravel(), (self.n_el, ELEMENT_SIZE**2)).ravel()
-        return sp.csc_matrix((data, (self.block_rows, self.block_cols)),
-                             shape=(self.n_q, self.n_q))
+        return sp.csc_matrix((data, (self.block_rows, self.block_cols)), shape=(self.n_q, self.n_q))
 
     def load(self, f: np.ndarray) -> np.ndarray:
         """Generalised force of a uniform dead load f (3, N/m): ∫ S_rᵀ f dx."""

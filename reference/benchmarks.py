@@ -56,21 +56,28 @@ class KaneRyanBanerjee:
             stiffness=SectionStiffness(EA=E * self.area, EI_x=E * I, EI_z=E * I, GJ=2 * G * I),
             inertia=SectionInertia(rho_A=rho * self.area, rho_I_x=rho * I, rho_I_z=rho * I),
             tip=TipBody(mass=0.0, offset=0.0, second_moments=(0.0, 0.0, 0.0)),
-            drive=Drive(axis=(0.0, 0.0, 1.0), angle=spin.angle, rate=spin.rate,
-                        acceleration=spin.acceleration),
+            drive=Drive(
+                axis=(0.0, 0.0, 1.0),
+                angle=spin.angle,
+                rate=spin.rate,
+                acceleration=spin.acceleration,
+            ),
             q_stress_free=straight_coordinates(n_el, self.length),
         )
 
 
 def kane_ryan_banerjee(
-    n_el: int, *, t_end: float = 20.0, dt: float = 0.01, rho_infinity: float = 0.9,
+    n_el: int,
+    *,
+    t_end: float = 20.0,
+    dt: float = 0.01,
+    rho_infinity: float = 0.9,
     case: KaneRyanBanerjee = KaneRyanBanerjee(),
 ) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and the tip deflection in the rotating frame (m): the tip's component
     along the root section's u = R_Z(θ) X, normal to the rotating beam in the spin plane."""
     beam = case.beam(n_el)
-    params = Parameters(rho_infinity=rho_infinity, tolerance=1e-10,
-                        position_scale=case.length)
+    params = Parameters(rho_infinity=rho_infinity, tolerance=1e-10, position_scale=case.length)
     steps = int(round(t_end / dt))
     state = initial_state(beam, beam.q_stress_free.copy(), np.zeros(beam.n_q), 0.0)
     tip, u0 = beam.slot(n_el, "r"), beam.slot(0, "d_u")
@@ -87,9 +94,11 @@ def main(argv: list[str]) -> None:
     out, n_el = argv[0], int(argv[1])
     t, d = kane_ryan_banerjee(n_el)
     i = int(np.argmax(np.abs(d)))
-    header = (f"Kane-Ryan-Banerjee spin-up beam, ANCF reference, {n_el} elements, dt = "
-              f"{t[1] - t[0]:g} s, rho_inf = 0.9; extreme tip deflection {d[i]:.6g} m at "
-              f"t = {t[i]:g} s\nt_s,tip_deflection_m")
+    header = (
+        f"Kane-Ryan-Banerjee spin-up beam, ANCF reference, {n_el} elements, dt = "
+        f"{t[1] - t[0]:g} s, rho_inf = 0.9; extreme tip deflection {d[i]:.6g} m at "
+        f"t = {t[i]:g} s\nt_s,tip_deflection_m"
+    )
     np.savetxt(out, np.column_stack([t, d]), delimiter=",", header=header, fmt="%.10g")
 
 

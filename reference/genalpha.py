@@ -111,7 +111,7 @@ def initial_state(system: System, q: np.ndarray, qd: np.ndarray, t: float) -> St
     A = sp.bmat([[system.M, J.T], [J, None]], format="csc")
     sol = spla.spsolve(A, np.concatenate([Q, system.constraint_acceleration_rhs(q, qd, t)]))
     qdd = sol[: system.n_q]
-    return State(t=t, q=q.copy(), qd=qd.copy(), qdd=qdd, a=qdd.copy(), lam=sol[system.n_q:])
+    return State(t=t, q=q.copy(), qd=qd.copy(), qdd=qdd, a=qdd.copy(), lam=sol[system.n_q :])
 
 
 def step(system: System, s: State, h: float, p: Parameters) -> tuple[State, int]:

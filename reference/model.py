@@ -38,13 +38,24 @@ def first_bending_frequency(scenario: Scenario) -> float:
     """ω₁, rad/s: the lower first analytic bending frequency of the two planes of the clamped
     tether with the contactor (settether.analytic)."""
     mat, disk = scenario.tether.material, scenario.contactor
-    tip = analytic.TipBody(mass=disk.mass, offset=disk.centre_offset,
-                           transverse_inertia=disk.transverse_inertia,
-                           polar_inertia=disk.polar_inertia)
+    tip = analytic.TipBody(
+        mass=disk.mass,
+        offset=disk.centre_offset,
+        transverse_inertia=disk.transverse_inertia,
+        polar_inertia=disk.polar_inertia,
+    )
     return min(
-        float(analytic.bending_frequencies(
-            analytic.UniformBeam(length=scenario.tether.length, bending_stiffness=EI,
-                                 mass_per_length=mat.mass_per_length), tip, 1)[0])
+        float(
+            analytic.bending_frequencies(
+                analytic.UniformBeam(
+                    length=scenario.tether.length,
+                    bending_stiffness=EI,
+                    mass_per_length=mat.mass_per_length,
+                ),
+                tip,
+                1,
+            )[0]
+        )
         for EI in (mat.EI_x, mat.EI_z)
     )
 
@@ -89,12 +100,16 @@ def build_beam(
         n_el=n,
         length=L,
         stiffness=SectionStiffness(EA=mat.EA, EI_x=mat.EI_x, EI_z=mat.EI_z, GJ=mat.GJ),
-        inertia=SectionInertia(rho_A=mat.mass_per_length, rho_I_x=mat.density * mat.I_x,
-                               rho_I_z=mat.density * mat.I_z),
-        tip=TipBody(mass=disk.mass, offset=disk.centre_offset,
-                    second_moments=disk.second_moments),
-        drive=Drive(axis=(0.0, 1.0, 0.0), angle=scenario.spin.angle, rate=scenario.spin.rate,
-                    acceleration=scenario.spin.acceleration),
+        inertia=SectionInertia(
+            rho_A=mat.mass_per_length, rho_I_x=mat.density * mat.I_x, rho_I_z=mat.density * mat.I_z
+        ),
+        tip=TipBody(mass=disk.mass, offset=disk.centre_offset, second_moments=disk.second_moments),
+        drive=Drive(
+            axis=(0.0, 1.0, 0.0),
+            angle=scenario.spin.angle,
+            rate=scenario.spin.rate,
+            acceleration=scenario.spin.acceleration,
+        ),
         q_stress_free=q_free,
         quadrature=options.quadrature,
         kelvin_voigt_time=kelvin_voigt_time(scenario) if damped else 0.0,
@@ -128,8 +143,9 @@ class _Ledger:
     external: float = 0.0
 
 
-def _outputs(beam: Beam, q: np.ndarray, qd: np.ndarray, t: float,
-             ledger: _Ledger) -> dict[str, Any]:
+def _outputs(
+    beam: Beam, q: np.ndarray, qd: np.ndarray, t: float, ledger: _Ledger
+) -> dict[str, Any]:
     return {
         "time": t,
         "contactor_position": beam.contactor_centre(q),
@@ -172,23 +188,31 @@ def run(
     start = time.perf_counter()
     beam, q0 = build_beam(scenario, options)
     solver, out = scenario.solver, scenario.output
-    params = Parameters(rho_infinity=solver.rho_infinity, tolerance=solver.tolerance,
-                        position_scale=scenario.tether.length,
-                        max_iterations=solver.max_iterations)
+    params = Parameters(
+        rho_infinity=solver.rho_infinity,
+        tolerance=solver.tolerance,
+        position_scale=scenario.tether.length,
+        max_iterations=solver.max_iterations,
+    )
     recorder = Recorder(stream_directory)
     ledger = _Ledger()
     n_steps = int(math.ceil(solver.t_end / solver.dt - 1e-9))
     h = solver.t_end / n_steps
     pending = sorted(out.snapshot_times)
-    stats = {"newton_iterations": 0, "halvings": 0, "elements": beam.n_el,
-             "kelvin_voigt_time": beam.beta, "dt": h, "rho_infinity": params.rho_infinity}
+    stats = {
+        "newton_iterations": 0,
+        "halvings": 0,
+        "elements": beam.n_el,
+        "kelvin_voigt_time": beam.beta,
+        "dt": h,
+        "rho_infinity": params.rho_infinity,
+    }
     status, message = "completed", ""
     stored = [math.nan]
 
     def store(s: Any) -> None:
         stored[0] = s.t
-        recorder.record(state=np.concatenate([s.q, s.qd]),
-                        **_outputs(beam, s.q, s.qd, s.t, ledger))
+        recorder.record(state=np.concatenate([s.q, s.qd]), **_outputs(beam, s.q, s.qd, s.t, ledger))
         if progress is not None:
             progress(s.t, int(round(s.t / h)))
 
@@ -202,8 +226,9 @@ def run(
     snap(state)
     try:
         for k in range(1, n_steps + 1):
-            states, its, halvings = advance(beam, state, h, params,
-                                            max_halvings=solver.max_halvings)
+            states, its, halvings = advance(
+                beam, state, h, params, max_halvings=solver.max_halvings
+            )
             stats["newton_iterations"] += its
             stats["halvings"] += halvings
             for new in states:
@@ -224,7 +249,12 @@ def run(
     finally:
         recorder.close()
     return recorder.result(
-        scenario=scenario, model="ancf", status=status, message=message,
-        t_reached=state.t, steps=int(round(state.t / h)),
-        wall_seconds=time.perf_counter() - start, statistics=stats,
+        scenario=scenario,
+        model="ancf",
+        status=status,
+        message=message,
+        t_reached=state.t,
+        steps=int(round(state.t / h)),
+        wall_seconds=time.perf_counter() - start,
+        statistics=stats,
     )

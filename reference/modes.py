@@ -35,11 +35,14 @@ def beam_modes(beam: Beam) -> list[dict[str, object]]:
         energy = beam.element.energy_by_measure(st, Z @ y)
         kind = KINDS[MEASURES[int(np.argmax(energy))]]
         counts[kind] += 1
-        modes.append({
-            "kind": kind,
-            "index": counts[kind],
-            "omega": float(np.sqrt(max(lam, 0.0))),
-            "energy_fractions": dict(zip(MEASURES, (energy / energy.sum()).tolist(),
-                                         strict=True)),
-        })
+        modes.append(
+            {
+                "kind": kind,
+                "index": counts[kind],
+                "omega": float(np.sqrt(max(lam, 0.0))),
+                "energy_fractions": dict(
+                    zip(MEASURES, (energy / energy.sum()).tolist(), strict=True)
+                ),
+            }
+        )
     return modes

@@ -17,8 +17,9 @@ from reference.tether import Beam
 __all__ = ["solve_tip_load"]
 
 
-def _newton(beam: Beam, q: np.ndarray, lam: np.ndarray, F: np.ndarray, tolerance: float,
-            max_iterations: int) -> tuple[np.ndarray, np.ndarray, int] | None:
+def _newton(
+    beam: Beam, q: np.ndarray, lam: np.ndarray, F: np.ndarray, tolerance: float, max_iterations: int
+) -> tuple[np.ndarray, np.ndarray, int] | None:
     """Equilibrium under the generalised load F from (q, λ); None if Newton fails."""
     zero = np.zeros(beam.n_q)
     for it in range(1, max_iterations + 1):
@@ -27,7 +28,7 @@ def _newton(beam: Beam, q: np.ndarray, lam: np.ndarray, F: np.ndarray, tolerance
         dx = spla.splu(A).solve(-r)
         if not np.all(np.isfinite(dx)):
             return None
-        q, lam = q + dx[: beam.n_q], lam + dx[beam.n_q:]
+        q, lam = q + dx[: beam.n_q], lam + dx[beam.n_q :]
         if np.max(np.abs(dx[: beam.n_q])) <= tolerance * beam.length:
             return q, lam, it
     return None

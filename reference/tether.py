@@ -163,9 +163,14 @@ class Beam:
         self.beta = kelvin_voigt_time
         self.line_load = line_load
         self.n_q = NODE_SIZE * (n_el + 1) + 3
-        self.element = Element(n_el=n_el, h=length / n_el, stiffness=stiffness,
-                               inertia=inertia, quadrature=quadrature or Quadrature(),
-                               n_q=self.n_q)
+        self.element = Element(
+            n_el=n_el,
+            h=length / n_el,
+            stiffness=stiffness,
+            inertia=inertia,
+            quadrature=quadrature or Quadrature(),
+            n_q=self.n_q,
+        )
         self.element.set_stress_free(q_stress_free)
         self.q_stress_free = q_stress_free
         self.M = self._mass()
@@ -185,27 +190,36 @@ class Beam:
 
     def _mass(self) -> sp.csc_matrix:
         N = self.n_el
-        idx = np.concatenate([self.slot(N, "r"), self.slot(N, "d_u"), self.tip_axis,
-                              self.slot(N, "d_w")])
+        idx = np.concatenate(
+            [self.slot(N, "r"), self.slot(N, "d_u"), self.tip_axis, self.slot(N, "d_w")]
+        )
         block = np.kron(self.tip.slot_mass(), np.eye(3))
         rows, cols = np.meshgrid(idx, idx, indexing="ij")
-        disk = sp.csc_matrix((block.ravel(), (rows.ravel(), cols.ravel())),
-                             shape=(self.n_q, self.n_q))
+        disk = sp.csc_matrix(
+            (block.ravel(), (rows.ravel(), cols.ravel())), shape=(self.n_q, self.n_q)
+        )
         return (self.element.mass() + disk).tocsc()
 
     # -- constraints ---------------------------------------------------------------------
     def _build_constraints(self) -> None:
         pairs: list[tuple[np.ndarray, np.ndarray]] = []
         for n in range(self.n_el + 1):
-            pairs += [(self.slot(n, "d_u"), self.slot(n, "r'")),
-                      (self.slot(n, "d_w"), self.slot(n, "r'"))]
+            pairs += [
+                (self.slot(n, "d_u"), self.slot(n, "r'")),
+                (self.slot(n, "d_w"), self.slot(n, "r'")),
+            ]
             if n > 0:
-                pairs += [(self.slot(n, "d_u"), self.slot(n, "d_u")),
-                          (self.slot(n, "d_w"), self.slot(n, "d_w")),
-                          (self.slot(n, "d_u"), self.slot(n, "d_w"))]
+                pairs += [
+                    (self.slot(n, "d_u"), self.slot(n, "d_u")),
+                    (self.slot(n, "d_w"), self.slot(n, "d_w")),
+                    (self.slot(n, "d_u"), self.slot(n, "d_w")),
+                ]
         N = self.n_el
-        pairs += [(self.tip_axis, self.tip_axis), (self.tip_axis, self.slot(N, "d_u")),
-                  (self.tip_axis, self.slot(N, "d_w"))]
+        pairs += [
+            (self.tip_axis, self.tip_axis),
+            (self.tip_axis, self.slot(N, "d_u")),
+            (self.tip_axis, self.slot(N, "d_w")),
+        ]
         #: index triples of the bilinear constraints c = f a·b − ½[a is b]
         self._ia = np.array([a for a, _ in pairs])
         self._ib = np.array([b for _, b in pairs])
@@ -213,12 +227,12 @@ class Beam:
         self._f = np.where(same, 0.5, 1.0)
         self._c0 = np.where(same, 0.5, 0.0)
         #: the driven coordinates [r_0, d_u,0, d_w,0]
-        self.driven = np.concatenate([self.slot(0, "r"), self.slot(0, "d_u"),
-                                      self.slot(0, "d_w")])
+        self.driven = np.concatenate([self.slot(0, "r"), self.slot(0, "d_u"), self.slot(0, "d_w")])
         self.n_c = len(self.driven) + len(pairs)
         k = np.arange(len(pairs)) + len(self.driven)
-        self._jrows = np.concatenate([np.arange(len(self.driven)),
-                                      np.repeat(k, 3), np.repeat(k, 3)])
+        self._jrows = np.concatenate(
+            [np.arange(len(self.driven)), np.repeat(k, 3), np.repeat(k, 3)]
+        )
         self._jcols = np.concatenate([self.driven, self._ia.ravel(), self._ib.ravel()])
         f3 = np.repeat(self._f, 3)
         self._hrows = np.concatenate([self._ia.ravel(), self._ib.ravel()])
@@ -234,8 +248,9 @@ class Beam:
     def _jacobian_data(self, q: np.ndarray) -> np.ndarray:
         """Entries of Φ_q at (_jrows, _jcols)."""
         f3 = np.repeat(self._f, 3)
-        return np.concatenate([np.ones(len(self.driven)), f3 * q[self._ib].ravel(),
-                               f3 * q[self._ia].ravel()])
+        return np.concatenate(
+            [np.ones(len(self.driven)), f3 * q[self._ib].ravel(), f3 * q[self._ia].ravel()]
+        )
 
     def constraint_jacobian(self, q: np.ndarray) -> sp.csr_matrix:
         """Φ_q (n_c × n_q)."""
@@ -254,8 +269,13 @@ class Beam:
         self._m_coo = M
         el, n = self.element, self.n_q
         self._newton = Pattern(
-            [(M.row, M.col), (el.block_rows, el.block_cols), (self._hrows, self._hcols),
-             (self._jcols, self._jrows + n), (self._jrows + n, self._jcols)],
+            [
+                (M.row, M.col),
+                (el.block_rows, el.block_cols),
+                (self._hrows, self._hcols),
+                (self._jcols, self._jrows + n),
+                (self._jrows + n, self._jcols),
+            ],
             (n + self.n_c, n + self.n_c),
         )
         self._jacobian = Pattern([(self._jrows, self._jcols)], (self.n_c, n))
@@ -279,7 +299,7 @@ class Beam:
             Q += Qd
             K += Kd + gp * Cd
         jac = self._jacobian_data(q)
-        lam3 = np.repeat(lam[len(self.driven):], 3)
+        lam3 = np.repeat(lam[len(self.driven) :], 3)
         hessian = self._hf * np.concatenate([lam3, lam3])
         A = self._newton.assemble([bp * self._m_coo.data, K, hessian, jac, jac])
         return Q, self._jacobian.assemble([jac]).tocsr(), A
@@ -317,8 +337,7 @@ class Beam:
         xi = np.linspace(0.0, 1.0, stations)[:-1]
         shapes = np.array([hermite_shapes(x, h)[0] for x in xi])
         nodes = q[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, NODE_SIZE)
-        ends = np.stack([nodes[:-1, 0:3], nodes[:-1, 3:6], nodes[1:, 0:3], nodes[1:, 3:6]],
-                        axis=1)
+        ends = np.stack([nodes[:-1, 0:3], nodes[:-1, 3:6], nodes[1:, 0:3], nodes[1:, 3:6]], axis=1)
         pts = np.einsum("sk,ekj->esj", shapes, ends).reshape(-1, 3)
         return np.vstack([pts, nodes[-1, 0:3]])
 

@@ -247,9 +247,7 @@ def load_result(path: str | Path) -> RunResult:
     )
 
 
-def _write_contactor_rows(
-    fh: IO[str], t: np.ndarray, xyz: np.ndarray, *, header: bool
-) -> None:
+def _write_contactor_rows(fh: IO[str], t: np.ndarray, xyz: np.ndarray, *, header: bool) -> None:
     writer = csv.writer(fh)
     if header:
         writer.writerow(["t", "x", "y", "z"])
@@ -306,8 +304,10 @@ class Recorder:
             self._states.append(np.asarray(state, dtype=float).copy())
         if self._stream is not None:
             _write_contactor_rows(
-                self._stream, np.array([quantities["time"]]),
-                np.asarray(quantities["contactor_position"], dtype=float)[None, :], header=False,
+                self._stream,
+                np.array([quantities["time"]]),
+                np.asarray(quantities["contactor_position"], dtype=float)[None, :],
+                header=False,
             )
             self._stream.flush()
 

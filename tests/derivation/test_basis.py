@@ -228,11 +228,13 @@ def test_modal_damping_reduces_to_the_papers_formula_for_diagonal_matrices(basis
     rng = np.random.default_rng(20031)
     n = basis.n_amplitudes
     m_diag, k_diag = rng.uniform(0.5, 2.0, n), rng.uniform(1.0, 1e3, n)
-    diagonal = dataclasses.replace(basis, modal_mass=np.diag(m_diag),
-                                   twist_gram=np.zeros((n, n)), stiffness=np.diag(k_diag))
+    diagonal = dataclasses.replace(
+        basis, modal_mass=np.diag(m_diag), twist_gram=np.zeros((n, n)), stiffness=np.diag(k_diag)
+    )
     C = diagonal.damping_matrix("modal", ratio=0.05)
-    np.testing.assert_allclose(C, np.diag(2 * 0.05 * np.sqrt(m_diag * k_diag)),
-                               rtol=1e-12, atol=1e-12 * np.max(np.abs(C)))
+    np.testing.assert_allclose(
+        C, np.diag(2 * 0.05 * np.sqrt(m_diag * k_diag)), rtol=1e-12, atol=1e-12 * np.max(np.abs(C))
+    )
 
 
 def test_rayleigh_ritz_cantilever_frequencies_bound_the_exact_ones(basis):
@@ -245,7 +247,10 @@ def test_rayleigh_ritz_cantilever_frequencies_bound_the_exact_ones(basis):
     beta = np.array([1.875104068711961, 4.694091132974175])
     for slots, EI in (([0, 3, 6, 7], PROPS.EI_x), ([1, 4, 8, 9], PROPS.EI_z)):
         block = np.ix_(slots, slots)
-        omega = np.sqrt(scipy.linalg.eigh(basis.stiffness[block], basis.consistent_mass[block],
-                                          eigvals_only=True))[:2]
+        omega = np.sqrt(
+            scipy.linalg.eigh(
+                basis.stiffness[block], basis.consistent_mass[block], eigvals_only=True
+            )
+        )[:2]
         exact = beta**2 / PROPS.length**2 * np.sqrt(EI / PROPS.rho_A)
         assert np.all(omega >= exact) and np.all(omega / exact - 1 < 2e-3)

@@ -16,7 +16,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from support import numpy_substructure as oracle  # tests/ is on sys.path (tests/conftest.py)
 
 from derivation import kernels as kernels_module
 from derivation.basis import ModeCounts, SubstructureProperties, modal_basis
@@ -30,6 +29,7 @@ from derivation.kernels import (
     nodal_velocity_matrix,
     nodal_velocity_rate,
 )
+from tests.support import numpy_substructure as oracle
 
 N = 3  # substructures the test kernels are mapped over
 OPTIONS = CompileOptions(flags=("-O1",))

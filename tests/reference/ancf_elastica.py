@@ -16,8 +16,9 @@ def _integrate(alpha: float, curvature0: float) -> np.ndarray:
     def rhs(_s: float, y: np.ndarray) -> list[float]:
         return [y[1], -alpha * np.cos(y[0]), np.cos(y[0]), np.sin(y[0])]
 
-    sol = solve_ivp(rhs, (0.0, 1.0), [0.0, curvature0, 0.0, 0.0], method="DOP853",
-                    rtol=1e-12, atol=1e-13)
+    sol = solve_ivp(
+        rhs, (0.0, 1.0), [0.0, curvature0, 0.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-13
+    )
     return sol.y[:, -1]
 
 

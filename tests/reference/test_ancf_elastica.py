@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ancf_elastica import tip_displacements, tip_state
 from scipy.special import ellipk, ellipkinc
 
 from reference.model import build_beam
 from reference.statics import solve_tip_load
 from settether.scenario import load_scenario, with_overrides
+from tests.reference.ancf_elastica import tip_displacements, tip_state
 
 
 @pytest.mark.parametrize("alpha", [0.5, 3.0, 10.0])
@@ -29,8 +29,15 @@ def test_the_shooting_elastica_satisfies_the_closed_form(alpha):
 def test_tip_displacements_match_the_elastica(plane, alpha):
     scenario = with_overrides(
         load_scenario("quick"),
-        ['model="ancf"', 'damping.law="none"', 'deviation.kind="none"', "ancf.elements=16",
-         "contactor.mass=0", "contactor.radius=0", "contactor.thickness=0"],
+        [
+            'model="ancf"',
+            'damping.law="none"',
+            'deviation.kind="none"',
+            "ancf.elements=16",
+            "contactor.mass=0",
+            "contactor.radius=0",
+            "contactor.thickness=0",
+        ],
     )
     beam, _ = build_beam(scenario)
     mat, L = scenario.tether.material, scenario.tether.length

@@ -16,8 +16,7 @@ DETERMINISTIC = settings(derandomize=True, max_examples=8, deadline=None)
 def _beam(elements: int = 4, *overrides: str):
     scenario = with_overrides(
         load_scenario("quick"),
-        ['model="ancf"', 'damping.law="kelvin-voigt"', f"ancf.elements={elements}",
-         *overrides],
+        ['model="ancf"', 'damping.law="kelvin-voigt"', f"ancf.elements={elements}", *overrides],
     )
     return build_beam(scenario)
 
@@ -26,7 +25,7 @@ def _rigid(q: np.ndarray, R: np.ndarray, c: np.ndarray, n_nodes: int) -> np.ndar
     """Rotate every 3-vector of q by R and translate the node positions by c."""
     out = (q.reshape(-1, 3) @ R.T).ravel()
     for node in range(n_nodes):
-        out[12 * node: 12 * node + 3] += c
+        out[12 * node : 12 * node + 3] += c
     return out
 
 
@@ -120,7 +119,13 @@ def test_the_drive_rotates_the_root_section_about_y_as_documented():
         th = spin.angle(t)
         assert np.allclose(g, [0, 0, 0, np.cos(th), 0, -np.sin(th), np.sin(th), 0, np.cos(th)])
         eps = 1e-5
-        assert np.allclose(gd, (beam.drive.values(t + eps)[0] - beam.drive.values(t - eps)[0])
-                           / (2 * eps), atol=1e-8)
-        assert np.allclose(gdd, (beam.drive.values(t + eps)[1] - beam.drive.values(t - eps)[1])
-                           / (2 * eps), atol=1e-7)
+        assert np.allclose(
+            gd,
+            (beam.drive.values(t + eps)[0] - beam.drive.values(t - eps)[0]) / (2 * eps),
+            atol=1e-8,
+        )
+        assert np.allclose(
+            gdd,
+            (beam.drive.values(t + eps)[1] - beam.drive.values(t - eps)[1]) / (2 * eps),
+            atol=1e-7,
+        )

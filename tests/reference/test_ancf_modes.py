@@ -17,33 +17,42 @@ COUNTS = {"bending-x": 6, "bending-z": 6, "torsion": 2, "axial": 2}
 
 def _analytic(scenario) -> dict[str, np.ndarray]:
     mat, disk, L = scenario.tether.material, scenario.contactor, scenario.tether.length
-    tip = analytic.TipBody(mass=disk.mass, offset=disk.centre_offset,
-                           transverse_inertia=disk.transverse_inertia,
-                           polar_inertia=disk.polar_inertia)
+    tip = analytic.TipBody(
+        mass=disk.mass,
+        offset=disk.centre_offset,
+        transverse_inertia=disk.transverse_inertia,
+        polar_inertia=disk.polar_inertia,
+    )
 
     def beam(EI: float) -> analytic.UniformBeam:
-        return analytic.UniformBeam(length=L, bending_stiffness=EI,
-                                    mass_per_length=mat.mass_per_length)
+        return analytic.UniformBeam(
+            length=L, bending_stiffness=EI, mass_per_length=mat.mass_per_length
+        )
 
     n = COUNTS
     return {
         "bending-x": analytic.bending_frequencies(beam(mat.EI_x), tip, n["bending-x"]),
         "bending-z": analytic.bending_frequencies(beam(mat.EI_z), tip, n["bending-z"]),
         "torsion": analytic.torsion_frequencies(
-            analytic.UniformBar(length=L, stiffness=mat.GJ,
-                                inertia_per_length=mat.rotary_inertia_per_length),
-            tip, n["torsion"]),
+            analytic.UniformBar(
+                length=L, stiffness=mat.GJ, inertia_per_length=mat.rotary_inertia_per_length
+            ),
+            tip,
+            n["torsion"],
+        ),
         "axial": analytic.axial_frequencies(
-            analytic.UniformBar(length=L, stiffness=mat.EA,
-                                inertia_per_length=mat.mass_per_length),
-            tip, n["axial"]),
+            analytic.UniformBar(length=L, stiffness=mat.EA, inertia_per_length=mat.mass_per_length),
+            tip,
+            n["axial"],
+        ),
     }
 
 
 def _errors(elements: int) -> dict[str, np.ndarray]:
-    scenario = with_overrides(load_scenario("set30-super-n6"),
-                              ['model="ancf"', 'damping.law="none"',
-                               f"ancf.elements={elements}"])
+    scenario = with_overrides(
+        load_scenario("set30-super-n6"),
+        ['model="ancf"', 'damping.law="none"', f"ancf.elements={elements}"],
+    )
     modes = natural_frequencies(scenario)
     exact = _analytic(scenario)
     out = {}
@@ -77,11 +86,16 @@ def test_errors_fall_monotonically_with_the_element_count(errors):
 def test_modes_come_in_the_expected_numbers():
     # 7 dofs per free node (position and slope in each bending plane, axial position and
     # stretch, twist) + the root's stretch: 2N bending per plane, N torsion, 2N + 1 axial
-    scenario = with_overrides(load_scenario("quick"), ['model="ancf"', 'damping.law="none"',
-                                                           "ancf.elements=5"])
+    scenario = with_overrides(
+        load_scenario("quick"), ['model="ancf"', 'damping.law="none"', "ancf.elements=5"]
+    )
     modes = natural_frequencies(scenario)
     kinds = [m["kind"] for m in modes]
     assert len(modes) == 7 * 5 + 1
-    assert (kinds.count("bending-x"), kinds.count("bending-z"), kinds.count("torsion"),
-            kinds.count("axial")) == (10, 10, 5, 11)
+    assert (
+        kinds.count("bending-x"),
+        kinds.count("bending-z"),
+        kinds.count("torsion"),
+        kinds.count("axial"),
+    ) == (10, 10, 5, 11)
     assert all(set(m) == {"kind", "index", "omega"} for m in modes)

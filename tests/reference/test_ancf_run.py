@@ -13,8 +13,14 @@ from settether.scenario import load_scenario, with_overrides
 def _scenario(*overrides: str):
     return with_overrides(
         load_scenario("quick"),
-        ['model="ancf"', "ancf.elements=4", "solver.t_end=12", "output.every=2",
-         "output.snapshot_times=[0, 6, 12]", *overrides],
+        [
+            'model="ancf"',
+            "ancf.elements=4",
+            "solver.t_end=12",
+            "output.every=2",
+            "output.snapshot_times=[0, 6, 12]",
+            *overrides,
+        ],
     )
 
 
@@ -25,8 +31,15 @@ def undamped():
 
 @pytest.fixture(scope="module")
 def damped():
-    return run(_scenario('damping.law="kelvin-voigt"', "damping.kelvin_voigt_time=0.5",
-                         "drag.enabled=true", "drag.force_per_length=1e-3", "drag.period=20"))
+    return run(
+        _scenario(
+            'damping.law="kelvin-voigt"',
+            "damping.kelvin_voigt_time=0.5",
+            "drag.enabled=true",
+            "drag.force_per_length=1e-3",
+            "drag.period=20",
+        )
+    )
 
 
 def test_undamped_energy_balance(undamped):
@@ -57,7 +70,8 @@ def test_results_use_the_shared_format(damped, tmp_path):
     # the contactor's centre lies beyond the tip, c = h/2 along the tip tangent
     tip = damped.snapshots[0][-1]
     assert np.linalg.norm(damped.contactor_position[0] - tip) == pytest.approx(
-        damped.scenario.contactor.centre_offset)
+        damped.scenario.contactor.centre_offset
+    )
     back = load_result(damped.save(tmp_path / "run"))
     assert back.model == "ancf"
     assert np.array_equal(back.contactor_position, damped.contactor_position)
@@ -65,8 +79,14 @@ def test_results_use_the_shared_format(damped, tmp_path):
 
 @pytest.mark.parametrize(("plane", "axis"), [("u", 0), ("w", 2)])
 def test_the_deflection_variant_starts_bent_and_stressed(plane, axis):
-    result = run(_scenario('damping.law="none"', 'deviation.kind="deflection"',
-                           f'deviation.plane="{plane}"', "solver.t_end=0.5"))
+    result = run(
+        _scenario(
+            'damping.law="none"',
+            'deviation.kind="deflection"',
+            f'deviation.plane="{plane}"',
+            "solver.t_end=0.5",
+        )
+    )
     assert result.elastic_energy[0] > 0.0
     scenario = result.scenario
     offset = scenario.deviation.tip_offset_fraction * scenario.tether.length
@@ -76,8 +96,9 @@ def test_the_deflection_variant_starts_bent_and_stressed(plane, axis):
 
 
 def test_newton_failure_keeps_the_results_and_names_the_time():
-    result = run(_scenario('damping.law="none"', "solver.max_iterations=1",
-                           "solver.max_halvings=0"))
+    result = run(
+        _scenario('damping.law="none"', "solver.max_iterations=1", "solver.max_halvings=0")
+    )
     assert result.status == "failed"
     # one iteration converges only while the tether barely moves (t ≲ 0.25 s)
     failed_at = result.t_reached + result.scenario.solver.dt
@@ -110,10 +131,14 @@ def test_kelvin_voigt_time_defaults_to_the_first_mode_ratio():
 
     disk, mat = scenario.contactor, scenario.tether.material
     omega1 = analytic.bending_frequencies(
-        analytic.UniformBeam(length=30.0, bending_stiffness=mat.EI_z,
-                             mass_per_length=mat.mass_per_length),
-        analytic.TipBody(mass=disk.mass, offset=disk.centre_offset,
-                         transverse_inertia=disk.transverse_inertia), 1)[0]
+        analytic.UniformBeam(
+            length=30.0, bending_stiffness=mat.EI_z, mass_per_length=mat.mass_per_length
+        ),
+        analytic.TipBody(
+            mass=disk.mass, offset=disk.centre_offset, transverse_inertia=disk.transverse_inertia
+        ),
+        1,
+    )[0]
     assert kelvin_voigt_time(scenario) == pytest.approx(2 * 0.05 / omega1)
 
 
@@ -121,9 +146,16 @@ def test_a_straight_tether_spun_up_twists_by_the_quasi_static_torque():
     # constant spin acceleration a (linear ramp): the section at y carries the torque
     # a (J_p + ρJ (L − y)), so the tip lags the root by a (J_p L + ρJ L²/2)/GJ once the
     # torsion transient (ω_t ≈ 3.5 rad/s, damped at ζ ≈ βω_t/2 ≈ 0.35) has died out
-    result = run(_scenario('damping.law="kelvin-voigt"', "damping.kelvin_voigt_time=0.2",
-                           'deviation.kind="none"', 'spin.profile="linear"',
-                           "spin.ramp_time=100", "solver.t_end=10"))
+    result = run(
+        _scenario(
+            'damping.law="kelvin-voigt"',
+            "damping.kelvin_voigt_time=0.2",
+            'deviation.kind="none"',
+            'spin.profile="linear"',
+            "spin.ramp_time=100",
+            "solver.t_end=10",
+        )
+    )
     scenario = result.scenario
     mat, disk, L = scenario.tether.material, scenario.contactor, scenario.tether.length
     a = scenario.spin.acceleration(5.0)

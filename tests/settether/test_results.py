@@ -32,8 +32,14 @@ def _record(rec: Recorder, t: float, *, E0: float = 5.0) -> None:
 
 def _result(rec: Recorder, status: str = "completed") -> RunResult:
     return rec.result(
-        scenario=SCENARIO, model="ffrf", status=status, message="", t_reached=2.0, steps=3,
-        wall_seconds=0.5, statistics={"newton_iterations": 7},
+        scenario=SCENARIO,
+        model="ffrf",
+        status=status,
+        message="",
+        t_reached=2.0,
+        steps=3,
+        wall_seconds=0.5,
+        statistics={"newton_iterations": 7},
     )
 
 
@@ -59,8 +65,17 @@ def test_summary_interface(tmp_path):
         _record(rec, t)
     _result(rec).save(tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
-    for key in ("status", "message", "t_end", "t_reached", "steps", "wall_seconds",
-                "twist_max_deg", "max_constraint_residual", "energy_balance_error"):
+    for key in (
+        "status",
+        "message",
+        "t_end",
+        "t_reached",
+        "steps",
+        "wall_seconds",
+        "twist_max_deg",
+        "max_constraint_residual",
+        "energy_balance_error",
+    ):
         assert key in summary
     assert summary["contactor_max_abs"]["x"] == pytest.approx(np.sin(2.0))
     assert summary["contactor_final"]["z"] == pytest.approx(np.cos(2.0))
@@ -77,8 +92,10 @@ def test_energy_balance_error_detects_a_leak():
     leaky = _result(rec)
     rows = {name: getattr(leaky, name) for name in HISTORIES}
     rows["kinetic_energy"] = rows["kinetic_energy"] + np.array([0.0, 0.5])
-    fields = {k: getattr(leaky, k) for k in ("scenario", "model", "status", "message",
-                                             "t_reached", "steps", "wall_seconds")}
+    fields = {
+        k: getattr(leaky, k)
+        for k in ("scenario", "model", "status", "message", "t_reached", "steps", "wall_seconds")
+    }
     leaked = RunResult(**fields, **rows)
     # residual 0.5 J against the largest energy level, E(1) + 0.5 = 5.7 J
     assert leaked.energy_balance_error == pytest.approx(0.5 / 5.7)

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from rigid_benchmarks import ExplodingForce, FourBarParameters, four_bar, four_bar_coordinates
 
 from settether.integrator import (
     Ali3pOptions,
@@ -12,6 +11,12 @@ from settether.integrator import (
     effective_mass_penalty,
     integrate,
     step,
+)
+from tests.settether.integrator.rigid_benchmarks import (
+    ExplodingForce,
+    FourBarParameters,
+    four_bar,
+    four_bar_coordinates,
 )
 
 BAR = FourBarParameters()

@@ -4,14 +4,6 @@ from functools import cache
 
 import numpy as np
 import pytest
-from rigid_benchmarks import (
-    FourBarParameters,
-    WithoutTimeTerms,
-    bead_on_spinning_rod,
-    bead_radius,
-    four_bar,
-    four_bar_coordinates,
-)
 from scipy.integrate import solve_ivp
 
 from settether.integrator import (
@@ -19,6 +11,14 @@ from settether.integrator import (
     consistent_initial_state,
     effective_mass_penalty,
     integrate,
+)
+from tests.settether.integrator.rigid_benchmarks import (
+    FourBarParameters,
+    WithoutTimeTerms,
+    bead_on_spinning_rod,
+    bead_radius,
+    four_bar,
+    four_bar_coordinates,
 )
 
 STEPS = (0.02, 0.01, 0.005)  # s

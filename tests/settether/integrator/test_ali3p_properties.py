@@ -3,7 +3,6 @@
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rigid_benchmarks import TopParameters, heavy_top, linear_chain, top_coordinates
 from scipy.spatial.transform import Rotation
 
 from settether.integrator import (
@@ -11,6 +10,12 @@ from settether.integrator import (
     consistent_initial_state,
     effective_mass_penalty,
     integrate,
+)
+from tests.settether.integrator.rigid_benchmarks import (
+    TopParameters,
+    heavy_top,
+    linear_chain,
+    top_coordinates,
 )
 
 TOP = TopParameters()

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from rigid_benchmarks import PolarOscillator, TopParameters, heavy_top, top_coordinates
 from scipy.spatial.transform import Rotation
 
 from settether.integrator import (
@@ -11,6 +10,13 @@ from settether.integrator import (
     consistent_initial_state,
     effective_mass_penalty,
     integrate,
+    step,
+)
+from tests.settether.integrator.rigid_benchmarks import (
+    PolarOscillator,
+    TopParameters,
+    heavy_top,
+    top_coordinates,
 )
 
 DT = 0.01  # s
@@ -85,3 +91,25 @@ def test_refactor_policy_trades_iterations_for_factorisations():
     eager_stats = integrate(system, state, 200, eager).stats
     assert eager_stats.iterations.max() <= 5 < lazy_stats.iterations.max()
     assert eager_stats.factorisations.sum() > 10 * lazy_stats.factorisations.sum()
+
+
+def test_a_failed_reuse_makes_the_next_step_start_fresh():
+    """A kept factorisation that has to be renewed (here: one made at 5 times the radius, so
+    with 25 times the angular mass) counts as a failed reuse and the next step starts with a
+    fresh tangent; a reuse that converges alone lets the step after keep its tangent."""
+    system, options, state = polar_case()
+    tangent = Tangent()
+    state, _ = step(system, state, DT, options, tangent)
+    state, kept = step(system, state, DT, options, tangent)
+    assert kept.factorisations == 0  # this oscillator's tangent serves several steps
+    far = state.q * np.array([5.0, 1.0])
+    tangent.factorise(
+        system, q=far, qd=state.qd, qdd=state.qdd, t=state.t, lam=state.lam,
+        M=system.mass(far), Phi_q=system.constraint_jacobian(far, state.t),
+        dt=DT, alpha=options.alpha,
+    )  # fmt: skip
+    reports = []
+    for _ in range(3):
+        state, report = step(system, state, DT, options, tangent)
+        reports.append(report.factorisations)
+    assert reports[0] >= 1 and reports[1] == 1 and reports[2] == 0

@@ -11,14 +11,6 @@ from functools import cache
 
 import numpy as np
 import pytest
-from rigid_benchmarks import (
-    TopParameters,
-    angular_momentum,
-    heavy_top,
-    skew,
-    top_attitude,
-    top_coordinates,
-)
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
@@ -27,6 +19,14 @@ from settether.integrator import (
     consistent_initial_state,
     effective_mass_penalty,
     integrate,
+)
+from tests.settether.integrator.rigid_benchmarks import (
+    TopParameters,
+    angular_momentum,
+    heavy_top,
+    skew,
+    top_attitude,
+    top_coordinates,
 )
 
 TOP = TopParameters()
