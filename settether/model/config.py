@@ -1,0 +1,157 @@
+"""From a scenario to the kernel configuration, the integrator options and the damping law.
+
+The one place where scenario fields become model settings (MODEL.md §2–5):
+
+- the substructure of length l = L/n with the tether's section (EI_x, EI_z, EA, G(I_x+I_z),
+  ρA, ρJ), the mode counts, the FE count m, the rotary-inertia flag;
+- the damping law: ``modal`` with the ratio ξ; ``kelvin-voigt`` with β =
+  ``damping.kelvin_voigt_time``, or 2ξ/ω₁ with ω₁ the lowest analytic bending frequency of the
+  clamped tether with the contactor (:mod:`settether.analytic`); ``none``;
+- the centreline stations: the kernels evaluate (stations − 1)·k + 1 equally spaced stations
+  per substructure (at least :data:`MIN_QUADRATURE_STATIONS`), the snapshots keep every k-th and
+  the arc's modal projection integrates over all of them (:mod:`settether.model.initial`);
+- the ALi3-P options: α = penalty × the largest diagonal entry of M(q⁰) (the penalty is given
+  in units of the system's mass), tolerances relative to the coordinate scale L.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from derivation.kernels import KernelConfig, load_kernels
+from derivation.parameters import ModeCounts, SubstructureProperties
+from settether import analytic
+from settether.integrator import Ali3pOptions
+from settether.scenario import Scenario
+
+__all__ = [
+    "MIN_QUADRATURE_STATIONS",
+    "analytic_frequencies",
+    "first_bending_frequency",
+    "damping_setting",
+    "integrator_options",
+    "kernel_config",
+    "load_model_kernels",
+    "station_stride",
+]
+
+#: fewest centreline stations per substructure the kernels evaluate (Simpson's rule of ξ⁰)
+MIN_QUADRATURE_STATIONS = 33
+
+
+def station_stride(stations: int) -> int:
+    """k: the kernels evaluate (stations − 1)·k + 1 stations, the snapshots every k-th."""
+    return math.ceil((MIN_QUADRATURE_STATIONS - 1) / (stations - 1))
+
+
+def analytic_frequencies(scenario: Scenario, kind: str, count: int) -> np.ndarray:
+    """The first ``count`` analytic natural frequencies of ``kind`` ("bending-x", "bending-z",
+    "torsion", "axial") of the clamped tether carrying the contactor (its mass, offset and
+    rotary inertia), rad/s (:mod:`settether.analytic`)."""
+    material, disk, length = scenario.tether.material, scenario.contactor, scenario.tether.length
+    tip = analytic.TipBody(
+        mass=disk.mass,
+        offset=disk.centre_offset,
+        transverse_inertia=disk.transverse_inertia,
+        polar_inertia=disk.polar_inertia,
+    )
+    if kind in ("bending-x", "bending-z"):
+        beam = analytic.UniformBeam(
+            length=length,
+            bending_stiffness=material.EI_x if kind == "bending-x" else material.EI_z,
+            mass_per_length=material.mass_per_length,
+        )
+        return analytic.bending_frequencies(beam, tip, count)
+    if kind == "axial":
+        bar = analytic.UniformBar(
+            length=length, stiffness=material.EA, inertia_per_length=material.mass_per_length
+        )
+        return analytic.axial_frequencies(bar, tip, count)
+    if kind != "torsion":
+        raise ValueError(f"unknown mode kind {kind!r}")
+    shaft = analytic.UniformBar(
+        length=length,
+        stiffness=material.GJ,
+        inertia_per_length=material.rotary_inertia_per_length,
+    )
+    return analytic.torsion_frequencies(shaft, tip, count)
+
+
+def first_bending_frequency(scenario: Scenario) -> float:
+    """ω₁: the lowest analytic bending frequency of the clamped tether with the contactor
+    (either principal plane), rad/s."""
+    return min(
+        float(analytic_frequencies(scenario, kind, 1)[0]) for kind in ("bending-x", "bending-z")
+    )
+
+
+def damping_setting(scenario: Scenario) -> tuple[str, float]:
+    """(law, value) of the kernels: ξ for ``modal``, β (s) for ``kelvin-voigt``."""
+    damping = scenario.damping
+    if damping.law == "modal":
+        return "modal", damping.ratio
+    if damping.law == "kelvin-voigt":
+        if damping.kelvin_voigt_time is not None:
+            return "kelvin-voigt", damping.kelvin_voigt_time
+        return "kelvin-voigt", 2.0 * damping.ratio / first_bending_frequency(scenario)
+    return "none", 0.0
+
+
+def kernel_config(scenario: Scenario):
+    """The :class:`derivation.kernels.KernelConfig` of ``scenario``."""
+    material, ffrf = scenario.tether.material, scenario.ffrf
+    law, value = damping_setting(scenario)
+    props = SubstructureProperties(
+        length=scenario.tether.length / ffrf.substructures,
+        EI_x=material.EI_x,
+        EI_z=material.EI_z,
+        EA=material.EA,
+        GJ=material.GJ,
+        rho_A=material.mass_per_length,
+        rho_J=material.rotary_inertia_per_length,
+    )
+    modes = ModeCounts(
+        bending_u=ffrf.bending_modes_u,
+        bending_w=ffrf.bending_modes_w,
+        axial=ffrf.axial_modes,
+        torsion=ffrf.torsion_modes,
+    )
+    stations = scenario.output.stations
+    return KernelConfig(
+        props=props,
+        modes=modes,
+        n_fe=ffrf.fe_per_substructure,
+        n_substructures=ffrf.substructures,
+        rotary_inertia=ffrf.rotary_inertia,
+        damping_law=law,
+        damping_value=value,
+        n_plot=(stations - 1) * station_stride(stations) + 1,
+    )
+
+
+def load_model_kernels(scenario: Scenario, *, force: bool = False):
+    """Load (compiling on a cache miss) the mapped kernels of ``scenario``."""
+    return load_kernels(kernel_config(scenario), force=force)
+
+
+def integrator_options(scenario: Scenario, system, q0: np.ndarray) -> Ali3pOptions:
+    """ALi3-P options of ``scenario`` for ``system`` starting at q⁰ (module docstring).
+
+    One penalty α = penalty · max diag M(q⁰) for every constraint. (A per-constraint penalty
+    from the constraints' effective masses is not available: M is singular in natural
+    coordinates, the frames' unit vectors carry almost no mass of their own.)
+    """
+    solver = scenario.solver
+    scale = scenario.tether.length * solver.tolerance
+    return Ali3pOptions(
+        dt=solver.dt,
+        alpha=solver.penalty * float(np.max(system.mass(q0).diagonal())),
+        position_tol=scale,
+        constraint_tol=scale,
+        velocity_tol=scale / solver.dt,
+        acceleration_tol=scale / solver.dt**2,
+        max_iterations=solver.max_iterations,
+        max_halvings=solver.max_halvings,
+    )

@@ -1,0 +1,133 @@
+"""One run of the substructure model: scenario → kernels → system → ALi3-P → RunResult.
+
+A run is a pure function of its scenario. It ends ``completed``, ``failed`` (a step did not
+converge even after the allowed halvings: the message names the time reached and why) or
+``interrupted`` (KeyboardInterrupt, e.g. Ctrl-C or a progress callback raising it); in every
+case the result holds every step stored up to the last one completed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from settether.integrator import ConvergenceError, consistent_initial_state, integrate
+from settether.model.config import integrator_options, load_model_kernels, station_stride
+from settether.model.initial import initial_configuration
+from settether.model.layout import Layout
+from settether.model.outputs import OutputTracker
+from settether.model.system import TetherSystem
+from settether.results import Recorder, RunResult
+from settether.scenario import Scenario
+
+__all__ = ["ProgressCallback", "build_system", "run"]
+
+#: called after every step as ``progress(t, steps)`` (simulated time in s, steps taken)
+ProgressCallback = Callable[[float, int], None]
+
+
+def build_system(scenario: Scenario, kernels=None) -> tuple[TetherSystem, np.ndarray]:
+    """The tether system of ``scenario`` and its initial coordinates q⁰ (at rest).
+
+    ``kernels``: the scenario's mapped kernels, loaded (compiled on a miss) when omitted.
+    """
+    kernels = load_model_kernels(scenario) if kernels is None else kernels
+    layout = Layout(n=kernels.config.n_substructures, n_a=kernels.n_amplitudes)
+    initial = initial_configuration(scenario, layout, kernels)
+    return TetherSystem(scenario=scenario, kernels=kernels, a_ref=initial.a_ref), initial.q0
+
+
+def run(
+    scenario: Scenario,
+    *,
+    progress: ProgressCallback | None = None,
+    stream_directory: str | Path | None = None,
+    kernels=None,
+) -> RunResult:
+    """Integrate ``scenario`` with the natural-coordinate substructure model.
+
+    Parameters
+    ----------
+    scenario
+        The run (``solver.t_end``, ``solver.dt``, ``output.every`` …).
+    progress
+        Called after every step with (t, steps); raising KeyboardInterrupt there stops the
+        run as ``interrupted``.
+    stream_directory
+        Where ``contactor.csv`` is streamed while the run advances (see
+        :class:`~settether.results.Recorder`).
+    kernels
+        Pre-loaded kernels of this scenario's configuration (tests reuse them).
+    """
+    started = time.perf_counter()
+    system, q0 = build_system(scenario, kernels)
+    options = integrator_options(scenario, system, q0)
+    n_steps = math.ceil(scenario.solver.t_end / scenario.solver.dt - 1e-9)
+    recorder = Recorder(stream_directory)
+    tracker = OutputTracker(
+        system=system,
+        recorder=recorder,
+        every=scenario.output.every,
+        snapshot_times=scenario.output.snapshot_times,
+        dt=scenario.solver.dt,
+        station_stride=station_stride(scenario.output.stations),
+    )
+    statistics = {
+        "n_coordinates": system.n_coordinates,
+        "n_constraints": system.n_constraints,
+        "degrees_of_freedom": system.n_coordinates - system.n_constraints,
+        "kernels_compiled": system.kernels.compiled,
+        "kernels_key": system.kernels.key,
+        "alpha": options.alpha,
+    }
+    try:
+        try:
+            state = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+        except ConvergenceError as failure:
+            return recorder.result(
+                scenario=scenario, model="ffrf", status="failed", message=str(failure),
+                t_reached=0.0, steps=0, wall_seconds=time.perf_counter() - started,
+                statistics=statistics,
+            )  # fmt: skip
+        tracker.start(state.t, state.q, state.qd, state.lam)
+
+        def observe(k, new_state, report) -> None:
+            tracker.advance(
+                k, new_state.t, new_state.q, new_state.qd, new_state.lam,
+                report.constraint_residual,
+            )  # fmt: skip
+            if progress is not None:
+                progress(new_state.t, k)
+
+        result = integrate(system, state, n_steps, options, observer=observe, record_every=0)
+        final = result.final
+        if tracker.stored_step != result.stats.steps:  # the last state reached, always stored
+            tracker.store(result.stats.steps, final.t, final.q, final.qd)
+        statistics.update(result.stats.summary())
+        wall = time.perf_counter() - started
+        statistics["steps_per_second"] = result.stats.steps / max(result.stats.wall_time, 1e-12)
+        return recorder.result(
+            scenario=scenario,
+            model="ffrf",
+            status=result.status,
+            message=_message(result),
+            t_reached=float(final.t),
+            steps=result.stats.steps,
+            wall_seconds=wall,
+            statistics=statistics,
+        )
+    finally:
+        recorder.close()
+
+
+def _message(result) -> str:
+    if result.status == "failed":
+        return f"Newton failed: {result.failure}"
+    if result.status == "interrupted":
+        t = result.final.t
+        return f"interrupted at t = {t:.9g} s after {result.stats.steps} steps"
+    return ""

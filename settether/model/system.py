@@ -1,0 +1,240 @@
+"""The substructured tether as a :class:`~settether.integrator.system.ConstrainedSystem`.
+
+Global equations (MODEL.md §5, paper eq. 23): M(q) q̈ + Φ_qᵀ λ = Q(q, q̇, t), Φ(q, t) = 0, with
+
+- M = blockdiag(M_1, …, M_n, M_disk): the substructures' co-rotational mass on their local
+  vectors x_i (eq. 18, with the section rotary inertia) and the contactor's constant mass on
+  p_n (the x-slices and p_n tile q without overlap);
+- Q = Q_v + Q_e + Q_d + Q_f per substructure (eqs. 19, 6–7, 20, 21); the drag f(t) of eq. 22;
+- Φ = [Φ_drive | Φ_1 | … | Φ_n]: the driven section 0 (:mod:`settether.model.drive`) and each
+  substructure's static-amplitude and unit/orthogonal constraints on y_i.
+
+Every callback evaluates the mapped kernels once on all substructures and scatters the stacked
+outputs with index arrays fixed at construction (:class:`~settether.model.layout.BlockPattern`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from derivation.kernels import KERNEL_NAMES
+from settether.model import contactor, drive
+from settether.model.layout import SECTION, BlockPattern, Layout
+from settether.scenario import Scenario
+
+__all__ = ["TetherSystem", "evaluate"]
+
+
+class CompiledKernel:
+    """A mapped CasADi Function evaluated in place on preallocated NumPy buffers.
+
+    Calling it copies (and broadcasts) each argument into its input buffer, evaluates, and
+    returns the outputs as 2-D *views* of the output buffers (CasADi's column-major layout):
+    they are overwritten by the next call, so callers consume or copy them at once.
+    """
+
+    def __init__(self, function) -> None:
+        self.function = function
+        self._buffer, self._evaluate = function.buffer()
+        self._inputs, self._outputs = [], []
+        for i in range(function.n_in()):
+            rows, cols = function.size_in(i)
+            flat = np.zeros(rows * cols)
+            self._buffer.set_arg(i, memoryview(flat))
+            self._inputs.append(flat.reshape(cols, rows).T)
+        for j in range(function.n_out()):
+            rows, cols = function.size_out(j)
+            flat = np.zeros(rows * cols)
+            self._buffer.set_res(j, memoryview(flat))
+            self._outputs.append(flat.reshape(cols, rows).T)
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        for view, value in zip(self._inputs, args, strict=True):
+            view[...] = value
+        self._evaluate()
+        return self._outputs
+
+
+def evaluate(function, *args) -> list[np.ndarray]:
+    """Call a CasADi Function once; its outputs as dense 2-D NumPy arrays (owned copies)."""
+    return [np.array(out) for out in CompiledKernel(function)(*args)]
+
+
+class TetherSystem:
+    """The tether of a scenario: n substructures, the driven root and the contactor.
+
+    Parameters
+    ----------
+    scenario
+        The run's scenario (spin, drag, contactor).
+    kernels
+        The :class:`derivation.kernels.Kernels` of the scenario, mapped over n substructures.
+    a_ref
+        Stress-free amplitudes, (n_a, n) (:mod:`settether.model.initial`).
+    """
+
+    def __init__(self, *, scenario: Scenario, kernels, a_ref: np.ndarray) -> None:
+        self.scenario = scenario
+        self.kernels = kernels
+        self.layout = Layout(n=kernels.config.n_substructures, n_a=kernels.n_amplitudes)
+        self.a_ref = np.asarray(a_ref, dtype=float)
+        lay = self.layout
+        #: number of coordinates n_q
+        self.n_coordinates = lay.n_q
+        #: number of constraints n_c
+        self.n_constraints = lay.n_c
+        #: M_disk (12, 12) on p_n
+        self.disk_mass = contactor.mass_matrix(scenario.contactor)
+        #: C (3, 12): contactor centre r_c = C p_n
+        self.centre_map = contactor.centre_map(scenario.contactor)
+        self._x_pattern = lay.x_pattern()
+        tip = np.arange(lay.n * lay.b, lay.n_q)
+        tip_rows, tip_cols = np.meshgrid(tip, tip, indexing="ij")
+        self._mass_pattern = BlockPattern(
+            rows=np.concatenate([self._x_pattern.rows, tip_rows.ravel()]),
+            cols=np.concatenate([self._x_pattern.cols, tip_cols.ravel()]),
+            size=(lay.n_q, lay.n_q),
+        )
+        self._y_pattern = lay.y_pattern()
+        self._jacobian_pattern = lay.jacobian_pattern()
+        self._k = {name: CompiledKernel(getattr(kernels, name)) for name in KERNEL_NAMES}
+
+    # ---- helpers -------------------------------------------------------------------------
+    def _scatter(self, local: np.ndarray) -> np.ndarray:
+        """A global vector from per-substructure local vectors (b, n); zero on p_n."""
+        out = np.zeros(self.n_coordinates)
+        out[: self.layout.n * self.layout.b] = local.T.ravel()
+        return out
+
+    def _per_substructure(self, values: np.ndarray) -> np.ndarray:
+        """Rows 12 + 12(i−1) … of a constraint-sized vector as columns (12, n)."""
+        return values[SECTION:].reshape(self.layout.n, SECTION).T
+
+    def drag(self, t: float) -> np.ndarray:
+        """Drag force per unit length f(t) (3, 1), N/m (paper eq. 22)."""
+        return np.asarray(self.scenario.drag.force(t), dtype=float)[:, None]
+
+    # ---- ConstrainedSystem ---------------------------------------------------------------
+    def mass(self, q: np.ndarray) -> sp.csr_matrix:
+        """M(q) (eq. 18 and the contactor), kg (and kg·m, kg·m² on the unit vectors)."""
+        (M,) = self._k["mass"](self.layout.local_x(q))
+        return self._mass_pattern.assemble(np.concatenate([M.ravel(), self.disk_mass.ravel()]))
+
+    def mass_product_jacobian(self, q: np.ndarray, a: np.ndarray) -> sp.csr_matrix:
+        """∂(M(q) a)/∂q: the substructures' blocks (the contactor's mass is constant)."""
+        lay = self.layout
+        (J,) = self._k["mass_product_jacobian"](lay.local_x(q), lay.local_x(a))
+        return self._x_pattern.assemble(J)
+
+    def _local_forces(self, x: np.ndarray, xd: np.ndarray, t: float):
+        Qv, dQv_dx, dQv_dxd = self._k["inertial"](x, xd)
+        Qe, dQe_dx = self._k["elastic"](x, self.a_ref)
+        Qd, dQd_dxd = self._k["damping"](xd)
+        Qf, dQf_dx = self._k["load"](x, self.drag(t))
+        return (Qv, Qe, Qd, Qf), (dQv_dx + dQe_dx + dQf_dx, dQv_dxd + dQd_dxd)
+
+    def force_terms(self, q: np.ndarray, qd: np.ndarray, t: float) -> dict[str, np.ndarray]:
+        """The global generalised forces by kind: inertial (quadratic velocity), elastic,
+        damping, external (drag), each (n_q,)."""
+        lay = self.layout
+        terms, _ = self._local_forces(lay.local_x(q), lay.local_x(qd), t)
+        names = ("inertial", "elastic", "damping", "external")
+        return {name: self._scatter(Q) for name, Q in zip(names, terms, strict=True)}
+
+    def forces(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
+        """Q(q, q̇, t) = Q_v + Q_e + Q_d + Q_f, N (generalised)."""
+        lay = self.layout
+        terms, _ = self._local_forces(lay.local_x(q), lay.local_x(qd), t)
+        return self._scatter(sum(terms))
+
+    def force_jacobians(
+        self, q: np.ndarray, qd: np.ndarray, t: float
+    ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """(∂Q/∂q, ∂Q/∂q̇)."""
+        lay = self.layout
+        _, (dQ_dq, dQ_dqd) = self._local_forces(lay.local_x(q), lay.local_x(qd), t)
+        return self._x_pattern.assemble(dQ_dq), self._x_pattern.assemble(dQ_dqd)
+
+    def constraints(self, q: np.ndarray, t: float) -> np.ndarray:
+        """Φ(q, t) (docs/coordinates.md order), m or dimensionless."""
+        phi, _ = self._k["constraints"](self.layout.local_y(q))
+        drive_residual = q[self.layout.section(0)] - drive.section_position(self.scenario.spin, t)
+        return np.concatenate([drive_residual, phi.T.ravel()])
+
+    def constraint_jacobian(self, q: np.ndarray, t: float) -> sp.csr_matrix:
+        """Φ_q: identity on p_0 for the drive, the kernels' Φ_y blocks on y_i."""
+        _, phi_y = self._k["constraints"](self.layout.local_y(q))
+        return self._jacobian_pattern.assemble(np.concatenate([np.ones(SECTION), phi_y.ravel()]))
+
+    def constraint_time_derivative(self, q: np.ndarray, t: float) -> np.ndarray:
+        """Φ_t = [−ṗ_0(t), 0]."""
+        out = np.zeros(self.n_constraints)
+        out[:SECTION] = -drive.section_velocity(self.scenario.spin, t)
+        return out
+
+    def constraint_acceleration_terms(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
+        """(Φ_q q̇)_q q̇ + 2Φ_qt q̇ + Φ_tt = [−p̈_0(t), γ_1, …, γ_n]."""
+        lay = self.layout
+        (gamma,) = self._k["constraint_terms"](lay.local_y(q), lay.local_y(qd))
+        drive_terms = -drive.section_acceleration(self.scenario.spin, t)
+        return np.concatenate([drive_terms, gamma.T.ravel()])
+
+    def constraint_hessian_product(self, q: np.ndarray, t: float, lam: np.ndarray) -> sp.csr_matrix:
+        """Σ_k λ_k ∂²Φ_k/∂q² (the drive's constraints are linear)."""
+        (H,) = self._k["constraint_hessian"](self.layout.local_y(q), self._per_substructure(lam))
+        return self._y_pattern.assemble(H)
+
+    # ---- output quantities ---------------------------------------------------------------
+    def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
+        """T = Σ T_i + ½ ṗ_nᵀ M_disk ṗ_n, J."""
+        lay = self.layout
+        (T,) = self._k["kinetic_energy"](lay.local_x(q), lay.local_x(qd))
+        pd = qd[lay.tip]
+        return float(T.sum() + 0.5 * pd @ self.disk_mass @ pd)
+
+    def strain_energy(self, q: np.ndarray) -> float:
+        """U = Σ ½ (a_i − a_ref)ᵀ K (a_i − a_ref), J (eq. 6)."""
+        (U,) = self._k["strain_energy"](self.layout.local_x(q), self.a_ref)
+        return float(U.sum())
+
+    def damping_power(self, qd: np.ndarray) -> float:
+        """q̇ᵀ C q̇ = −q̇ᵀ Q_d ≥ 0, the rate of internal dissipation, W."""
+        xd = self.layout.local_x(qd)
+        Qd, _ = self._k["damping"](xd)
+        return float(-np.sum(Qd * xd))
+
+    def external_power(self, q: np.ndarray, qd: np.ndarray, t: float) -> float:
+        """q̇ᵀ Q_f, the power of the drag, W."""
+        lay = self.layout
+        x, xd = lay.local_x(q), lay.local_x(qd)
+        Qf, _ = self._k["load"](x, self.drag(t))
+        return float(np.sum(Qf * xd))
+
+    def drive_power(self, lam: np.ndarray, t: float) -> float:
+        """λᵀΦ_t = −λ_driveᵀ ṗ_0(t): the power of the drive's reactions −Φ_qᵀλ on the
+        tether, W (the other constraints are scleronomic and do no work)."""
+        return float(-lam[:SECTION] @ drive.section_velocity(self.scenario.spin, t))
+
+    def contactor_centre(self, q: np.ndarray) -> np.ndarray:
+        """Global position of the disk's centre, (3,), m."""
+        return self.centre_map @ q[self.layout.tip]
+
+    def twist(self, q: np.ndarray) -> float:
+        """Rotation of the last section about the axis relative to the first, wrapped to
+        (−π, π], rad: atan2(½(u_0·w_n − w_0·u_n), ½(u_0·u_n + w_0·w_n)), the swing-free
+        measure (a rotation φ about v maps u to u cos φ − w sin φ and w to w cos φ + u sin φ,
+        so both arguments are exact for a pure twist; a bending swing of the tip section enters
+        them only at second order). The ANCF reference measures the same
+        (:meth:`reference.tether.Beam.twist`)."""
+        lay = self.layout
+        p0, pn = q[lay.section(0)], q[lay.tip]
+        u0, w0, un, wn = p0[3:6], p0[9:12], pn[3:6], pn[9:12]
+        return float(np.arctan2(0.5 * (u0 @ wn - w0 @ un), 0.5 * (u0 @ un + w0 @ wn)))
+
+    def centreline(self, q: np.ndarray) -> np.ndarray:
+        """Centreline points of every substructure at the kernels' stations, (n, n_plot, 3),
+        global, m."""
+        (r,) = self._k["centreline"](self.layout.local_x(q))
+        n_plot = self.kernels.config.n_plot
+        return r.reshape(3, self.layout.n, n_plot).transpose(1, 2, 0)
