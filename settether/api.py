@@ -1,0 +1,143 @@
+"""The Python API: what the command line does, for scripts and notebooks.
+
+::
+
+    from settether import api
+
+    scenario = api.load("quick", ["solver.t_end=20"])
+    result = api.run(scenario, out="runs/quick-20s")       # RunResult, saved with its plots
+    result.time, result.contactor_position                 # the histories as arrays
+    result.summary()["contactor_max_abs"]
+    for row in api.modes(scenario):                        # linear frequencies vs analytic
+        print(row.kind, row.index, row.omega, row.omega_analytic)
+
+Both models are reachable: ``model="ffrf"`` (the natural-coordinate substructures, default) or
+``model="ancf"`` (the independent reference); ``None`` takes the scenario's ``model`` field.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from settether.model.config import analytic_frequencies
+from settether.plots import save_plots
+from settether.results import RunResult, load_result
+from settether.scenario import Scenario, builtin_names, load_scenario, with_overrides
+
+__all__ = [
+    "ModeRow",
+    "analytic_frequencies",
+    "builtin_names",
+    "load",
+    "load_result",
+    "modes",
+    "modes_document",
+    "run",
+    "save_plots",
+    "select_model",
+]
+
+#: modes listed per kind by :func:`modes`
+MODES_PER_KIND = {"bending-x": 6, "bending-z": 6, "torsion": 2, "axial": 2}
+
+
+def load(
+    name_or_path: str | Path = "quick", overrides: Mapping[str, str] | Iterable[str] = ()
+) -> Scenario:
+    """A built-in scenario (by name) or a TOML file, with ``key=value`` overrides applied."""
+    scenario = load_scenario(name_or_path)
+    overrides = overrides if isinstance(overrides, Mapping) else list(overrides)
+    return with_overrides(scenario, overrides) if overrides else scenario
+
+
+def select_model(scenario: Scenario, model: str | None) -> Scenario:
+    """The scenario with its ``model`` field set (validated: e.g. the ANCF model refuses the
+    modal damping law)."""
+    return scenario if model is None or model == scenario.model else scenario.replace(model=model)
+
+
+def run(
+    scenario: Scenario,
+    *,
+    model: str | None = None,
+    progress: Callable[[float, int], None] | None = None,
+    out: str | Path | None = None,
+    plots: bool = True,
+) -> RunResult:
+    """Run ``scenario``; with ``out``, stream ``contactor.csv`` there while running, then save
+    the results (``results.npz``, ``summary.json``, ``contactor.csv``) and the plots.
+
+    ``progress(t, steps)`` is called as the run advances; a KeyboardInterrupt (raised there or
+    by Ctrl-C) ends the run as ``interrupted`` with everything computed so far.
+    """
+    scenario = select_model(scenario, model)
+    if scenario.model == "ffrf":
+        from settether.model.run import run as run_model
+    else:
+        from reference.model import run as run_model
+    result = run_model(scenario, progress=progress, stream_directory=out)
+    if out is not None:
+        result.save(out)
+        if plots:
+            save_plots(result, out)
+    return result
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModeRow:
+    """One linear natural frequency next to its analytic value."""
+
+    #: "bending-x" | "bending-z" | "torsion" | "axial"
+    kind: str
+    #: 1-based index within the kind
+    index: int
+    #: the model's frequency, rad/s
+    omega: float
+    #: the analytic clamped-with-tip-body value (:mod:`settether.analytic`), rad/s
+    omega_analytic: float
+
+    @property
+    def relative_error(self) -> float:
+        """ω/ω_analytic − 1."""
+        return self.omega / self.omega_analytic - 1.0
+
+
+def modes(scenario: Scenario, *, model: str | None = None) -> list[ModeRow]:
+    """The model's lowest linear natural frequencies (:data:`MODES_PER_KIND` of each kind, or
+    as many as the discretisation has) beside the analytic values."""
+    scenario = select_model(scenario, model)
+    if scenario.model == "ffrf":
+        from settether.model.linear import natural_modes
+
+        found = [(m.kind, m.index, m.omega) for m in natural_modes(scenario)]
+    else:
+        from reference.model import natural_frequencies
+
+        found = [
+            (m["kind"], int(m["index"]), float(m["omega"])) for m in natural_frequencies(scenario)
+        ]
+    rows = []
+    for kind, count in MODES_PER_KIND.items():
+        mine = sorted((index, omega) for k, index, omega in found if k == kind)[:count]
+        exact = analytic_frequencies(scenario, kind, len(mine)) if mine else []
+        rows.extend(
+            ModeRow(kind=kind, index=index, omega=omega, omega_analytic=float(w))
+            for (index, omega), w in zip(mine, exact, strict=True)
+        )
+    return rows
+
+
+def modes_document(scenario: Scenario, *, model: str | None = None) -> dict[str, Any]:
+    """The ``settether modes --json`` object: {"scenario", "model", "modes": [...]}."""
+    scenario = select_model(scenario, model)
+    return {
+        "scenario": scenario.name,
+        "model": scenario.model,
+        "modes": [
+            {"kind": r.kind, "index": r.index, "omega": r.omega, "omega_analytic": r.omega_analytic}
+            for r in modes(scenario)
+        ],
+    }

@@ -1,0 +1,260 @@
+"""The ``settether`` command line: a thin layer over :mod:`settether.api`.
+
+::
+
+    settether run [SCENARIO] [--model ffrf|ancf] [--t-end T] [--dt DT] [--out DIR]
+                  [--set key=value ...]
+    settether modes [SCENARIO] [--model ffrf|ancf] [--json]
+    settether scenarios
+    settether derive [SCENARIO] [--set key=value ...] [--force] [--json]
+    settether verify [--level quick|full] [--json]
+    settether sweep [SCENARIO] --grid key=v1,v2,... [--grid ...] [--model ffrf|ancf]
+                    [--set key=value ...] [--out DIR] [--workers N | --scheduler ADDRESS]
+
+Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
+check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
+(everything computed so far is written, and the reason is printed) or a check failed; 2 for
+invalid input (an invalid scenario names the key and the allowed range).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from settether import api
+from settether.progress import ProgressBar, format_duration
+from settether.scenario import Scenario, ScenarioError, load_scenario
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_RUN_NOT_COMPLETED, EXIT_USAGE = 0, 1, 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="settether",
+        description="Flexible multibody dynamics of the spinning short electrodynamic tether "
+        "(Valverde et al., Multibody System Dynamics 10, 2003).",
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    def scenario_arguments(sub: argparse.ArgumentParser, model: bool = True) -> None:
+        sub.add_argument(
+            "scenario", nargs="?", default="quick",
+            help="built-in scenario name (see `settether scenarios`) or a TOML file; "
+            "default: quick",
+        )  # fmt: skip
+        if model:
+            sub.add_argument(
+                "--model", choices=("ffrf", "ancf"), help="model (default: scenario's)"
+            )
+        sub.add_argument(
+            "--set", dest="overrides", action="extend", nargs="+", default=[],
+            metavar="KEY=VALUE", help="override scenario fields, e.g. spin.omega_final=0.02",
+        )  # fmt: skip
+
+    run = commands.add_parser("run", help="integrate a scenario, write results and plots")
+    scenario_arguments(run)
+    run.add_argument("--t-end", type=float, help="end time, s (solver.t_end)")
+    run.add_argument("--dt", type=float, help="time step, s (solver.dt)")
+    run.add_argument("--out", type=Path, help="output directory (default: runs/<scenario>)")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+
+    modes = commands.add_parser("modes", help="linear natural frequencies vs analytic")
+    scenario_arguments(modes)
+    modes.add_argument("--json", action="store_true", help="print one JSON object")
+
+    commands.add_parser("scenarios", help="list the built-in scenarios")
+
+    derive = commands.add_parser(
+        "derive", help="derive and compile (or reuse) the FFRF kernels of a scenario"
+    )
+    scenario_arguments(derive, model=False)
+    derive.add_argument("--force", action="store_true", help="rebuild even if cached")
+    derive.add_argument("--json", action="store_true", help="print one JSON object")
+
+    verify = commands.add_parser(
+        "verify", help="cross-check FFRF, ANCF and the analytic solutions (settether.verify)"
+    )
+    verify.add_argument("--level", choices=("quick", "full"), default="quick")
+    verify.add_argument("--json", action="store_true", help="print one JSON object")
+
+    sweep = commands.add_parser(
+        "sweep", help="run a grid of scenarios on local processes or a Dask cluster"
+    )
+    scenario_arguments(sweep)
+    sweep.add_argument(
+        "--grid", action="append", default=[], metavar="KEY=V1,V2,...", required=True,
+        help="a sweep axis (repeat for a Cartesian product), e.g. spin.omega_final=0.05,0.1",
+    )  # fmt: skip
+    sweep.add_argument("--out", type=Path, help="sweep directory (default: runs/sweep-<name>)")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    where.add_argument("--scheduler", help="address of a dask.distributed scheduler")
+    sweep.add_argument("--plots", action="store_true", help="draw each run's plots")
+    return parser
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    overrides = list(args.overrides)
+    if getattr(args, "t_end", None) is not None:
+        overrides.append(f"solver.t_end={args.t_end!r}")
+    if getattr(args, "dt", None) is not None:
+        overrides.append(f"solver.dt={args.dt!r}")
+    return api.select_model(api.load(args.scenario, overrides), args.model)
+
+
+def _run(args: argparse.Namespace) -> int:
+    scenario = _scenario(args)
+    out = args.out if args.out is not None else Path("runs") / scenario.name
+    print(
+        f"settether: running {scenario.name!r} with the {scenario.model} model to "
+        f"t = {scenario.solver.t_end:g} s (dt = {scenario.solver.dt:g} s) -> {out}",
+        file=sys.stderr,
+    )
+    bar = ProgressBar(scenario.solver.t_end)
+    try:
+        result = api.run(scenario, progress=bar, out=out, plots=not args.no_plots)
+    finally:
+        bar.close()
+    summary = result.summary()
+    peak = summary["contactor_max_abs"]
+    print(
+        f"settether: {result.status} at t = {result.t_reached:.6g} s after {result.steps} "
+        f"steps in {format_duration(result.wall_seconds)} "
+        f"({result.wall_seconds:.1f} s wall)",
+        file=sys.stderr,
+    )
+    if result.message:
+        print(f"settether: {result.message}", file=sys.stderr)
+    print(
+        f"settether: contactor max |X|, |Y|, |Z| = {peak['x']:.4g}, {peak['y']:.4g}, "
+        f"{peak['z']:.4g} m; twist max {summary['twist_max_deg']:.3g} deg; energy balance "
+        f"error {summary['energy_balance_error']:.2e}; results in {out}",
+        file=sys.stderr,
+    )
+    return EXIT_OK if result.status == "completed" else EXIT_RUN_NOT_COMPLETED
+
+
+def _modes(args: argparse.Namespace) -> int:
+    scenario = _scenario(args)
+    if args.json:
+        print(json.dumps(api.modes_document(scenario), indent=2))
+        return EXIT_OK
+    print(f"{scenario.name} ({scenario.model}): linear natural frequencies, rad/s")
+    print(f"{'kind':<10} {'index':>5} {'omega':>14} {'analytic':>14} {'rel. error':>11}")
+    for row in api.modes(scenario):
+        print(
+            f"{row.kind:<10} {row.index:>5} {row.omega:>14.8g} {row.omega_analytic:>14.8g} "
+            f"{row.relative_error:>11.2e}"
+        )
+    return EXIT_OK
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    for name in api.builtin_names():
+        print(f"{name:<18} {load_scenario(name).description}")
+    return EXIT_OK
+
+
+def _derive(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from derivation.codegen import cache_dir
+    from derivation.derive import derive
+    from settether.model.config import kernel_config
+
+    scenario = api.load(args.scenario, args.overrides)
+    reports = derive(kernel_config(scenario), force=args.force)
+    if args.json:
+        document = {
+            "scenario": scenario.name,
+            "cache": str(cache_dir()),
+            "kernels": [asdict(r) for r in reports],
+        }
+        print(json.dumps(document, indent=1))
+        return EXIT_OK
+    print(f"scenario: {scenario.name}")
+    print(f"cache:    {cache_dir()}")
+    print(f"key:      {reports[0].key}")
+    for r in reports:
+        state = "reused" if r.reused else "built"
+        seconds = "-" if r.build_seconds is None else f"{r.build_seconds:.2f}"
+        print(f"{r.name:24s} {state:6s} {r.size:9d} B {seconds:>7s} s  {r.path}")
+    return EXIT_OK
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from settether import verify
+
+    report = verify.verify(
+        level=args.level, progress=lambda m: print(f"verify: {m}", file=sys.stderr)
+    )
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.table())
+    return EXIT_OK if report.passed else EXIT_RUN_NOT_COMPLETED
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from settether import study
+
+    base = api.select_model(api.load(args.scenario, args.overrides), args.model)
+    cases = study.grid(base, study.parse_grid(args.grid))
+    if args.workers < 1:
+        raise ScenarioError(f"--workers must be at least 1, got {args.workers}")
+    out = args.out if args.out is not None else Path("runs") / f"sweep-{base.name}"
+    where = f"the Dask scheduler {args.scheduler}" if args.scheduler else (
+        f"{args.workers} local process{'es' if args.workers > 1 else ''}"
+    )  # fmt: skip
+    print(f"settether: {len(cases)} runs on {where} -> {out}", file=sys.stderr)
+
+    def done(summary: dict) -> None:
+        state = "reused" if summary["skipped"] else summary["status"]
+        print(f"  {state:<11} {summary['directory']}", file=sys.stderr)
+
+    client = None
+    if args.scheduler:
+        from dask.distributed import Client
+
+        client = Client(args.scheduler)
+    try:
+        rows = study.run_sweep(
+            cases, out, workers=args.workers, client=client, plots=args.plots, on_done=done
+        )
+    finally:
+        if client is not None:
+            client.close()
+    index = out / "sweep.json"
+    index.write_text(json.dumps({"cases": rows}, indent=1) + "\n")
+    completed = sum(row["status"] == "completed" for row in rows)
+    print(f"settether: {completed}/{len(rows)} runs completed; index in {index}", file=sys.stderr)
+    return EXIT_OK if completed == len(rows) else EXIT_RUN_NOT_COMPLETED
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    command = {
+        "run": _run,
+        "modes": _modes,
+        "scenarios": _scenarios,
+        "derive": _derive,
+        "verify": _verify,
+        "sweep": _sweep,
+    }
+    try:
+        return command[args.command](args)
+    except ScenarioError as error:
+        print(f"settether: invalid scenario: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("settether: interrupted", file=sys.stderr)
+        return EXIT_RUN_NOT_COMPLETED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,155 @@
+"""Plots of a run (either model): contactor path, histories, tether shapes, twist, energy.
+
+Every function takes a :class:`~settether.results.RunResult` and returns a
+``matplotlib.figure.Figure`` (no pyplot, no global state: safe in scripts, notebooks and
+threads); :func:`save_plots` writes them all as PNGs. Global axes: Y is the spin axis, X and Z
+are measured from it; lengths in m, time in s, energy in J, twist in degrees.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from settether.results import RunResult
+
+__all__ = [
+    "PLOTS",
+    "contactor_histories",
+    "contactor_xz",
+    "contactor_trajectory_3d",
+    "energy_balance",
+    "save_plots",
+    "tether_snapshots",
+    "twist_history",
+]
+
+
+def _title(result: RunResult, what: str) -> str:
+    state = (
+        ""
+        if result.status == "completed"
+        else f" [{result.status} at t = {result.t_reached:.4g} s]"
+    )
+    return f"{result.scenario.name} ({result.model}): {what}{state}"
+
+
+def contactor_xz(result: RunResult) -> Figure:
+    """The contactor's path projected on the X–Z plane (normal to the spin axis)."""
+    fig = Figure(figsize=(6, 6))
+    ax = fig.add_subplot()
+    pos = result.contactor_position
+    ax.plot(pos[:, 0], pos[:, 2], lw=0.6)
+    if len(pos):
+        ax.plot(pos[:1, 0], pos[:1, 2], "o", label="start")
+        ax.plot(pos[-1:, 0], pos[-1:, 2], "s", label="end")
+        ax.legend()
+    ax.plot([0.0], [0.0], "k+", ms=12)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set(xlabel="X (m)", ylabel="Z (m)", title=_title(result, "contactor X–Z"))
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def contactor_histories(result: RunResult) -> Figure:
+    """X, Y and Z of the contactor against time."""
+    fig = Figure(figsize=(8, 7))
+    axes = fig.subplots(3, 1, sharex=True)
+    for i, (ax, name) in enumerate(zip(axes, "XYZ", strict=True)):
+        ax.plot(result.time, result.contactor_position[:, i], lw=0.7)
+        ax.set_ylabel(f"{name} (m)")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title(_title(result, "contactor position"))
+    axes[-1].set_xlabel("t (s)")
+    return fig
+
+
+def contactor_trajectory_3d(result: RunResult) -> Figure:
+    """The contactor's path in space (Y up, the spin axis)."""
+    fig = Figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    pos = result.contactor_position
+    ax.plot(pos[:, 0], pos[:, 2], pos[:, 1], lw=0.6)
+    ax.set(xlabel="X (m)", ylabel="Z (m)", zlabel="Y (m)", title=_title(result, "contactor 3D"))
+    return fig
+
+
+def tether_snapshots(result: RunResult) -> Figure:
+    """The tether's centreline at the snapshot times: X–Y and Z–Y side views."""
+    fig = Figure(figsize=(10, 6))
+    side_x, side_z = fig.subplots(1, 2, sharey=True)
+    for t, points in zip(result.snapshot_times, result.snapshots, strict=True):
+        side_x.plot(points[:, 0], points[:, 1], label=f"t = {t:.4g} s")
+        side_z.plot(points[:, 2], points[:, 1], label=f"t = {t:.4g} s")
+    side_x.set(xlabel="X (m)", ylabel="Y (m)", title="X–Y")
+    side_z.set(xlabel="Z (m)", title="Z–Y")
+    for ax in (side_x, side_z):
+        ax.grid(True, alpha=0.3)
+    if len(result.snapshot_times):
+        side_z.legend(fontsize="small")
+    fig.suptitle(_title(result, "tether shape"))
+    return fig
+
+
+def twist_history(result: RunResult) -> Figure:
+    """Twist of the last section relative to the first against time, degrees."""
+    fig = Figure(figsize=(8, 4))
+    ax = fig.add_subplot()
+    ax.plot(result.time, np.degrees(result.twist), lw=0.7)
+    ax.set(
+        xlabel="t (s)", ylabel="twist (deg)", title=_title(result, "twist, last vs first section")
+    )
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def energy_balance(result: RunResult) -> Figure:
+    """T, U, E = T + U, dissipated D, drive work W and the balance E + D − E(0) − W."""
+    fig = Figure(figsize=(8, 7))
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    t = result.time
+    for values, label in (
+        (result.kinetic_energy, "kinetic T"),
+        (result.elastic_energy, "elastic U"),
+        (result.total_energy, "total E"),
+        (result.dissipated_energy, "dissipated D"),
+        (result.drive_work, "drive work W"),
+        (result.external_work, "drag work"),
+    ):
+        top.plot(t, values, label=label, lw=0.8)
+    top.set(ylabel="J", title=_title(result, "energy"))
+    top.legend(fontsize="small")
+    bottom.plot(t, result.energy_balance_residual, lw=0.8)
+    bottom.set(xlabel="t (s)", ylabel="E + D − E(0) − W (J)")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
+#: file stem → figure function, in the order they are written
+PLOTS: dict[str, Callable[[RunResult], Figure]] = {
+    "contactor_xz": contactor_xz,
+    "contactor_xyz": contactor_histories,
+    "contactor_3d": contactor_trajectory_3d,
+    "tether_shapes": tether_snapshots,
+    "twist": twist_history,
+    "energy": energy_balance,
+}
+
+
+def save_plots(result: RunResult, directory: str | Path, *, dpi: int = 120) -> list[Path]:
+    """Write every plot of :data:`PLOTS` as ``<directory>/<stem>.png``; returns the paths
+    (none when the run stored no step)."""
+    if len(result.time) == 0:
+        return []
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for stem, make in PLOTS.items():
+        path = out / f"{stem}.png"
+        make(result).savefig(path, dpi=dpi)
+        paths.append(path)
+    return paths

@@ -1,0 +1,96 @@
+"""A text progress bar for runs: simulated time, steps per second and the estimated time left.
+
+Used as a run's progress callback, ``bar(t, steps)``. On a terminal it redraws one line (at
+most every ``interval`` seconds); otherwise (a log file, a pipe) it writes a plain line every
+``log_interval`` seconds.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import IO
+
+__all__ = ["ProgressBar", "format_duration"]
+
+
+def format_duration(seconds: float) -> str:
+    """``h:mm:ss`` (or ``--:--`` when unknown)."""
+    if not seconds >= 0.0 or seconds == float("inf"):
+        return "--:--"
+    minutes, secs = divmod(int(round(seconds)), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{secs:02d}"
+
+
+class ProgressBar:
+    """Progress of a run of ``t_end`` seconds of simulated time.
+
+    Parameters
+    ----------
+    t_end
+        Simulated end time, s.
+    stream
+        Where to draw (default: standard error).
+    width
+        Characters of the bar.
+    interval
+        Minimum wall time between redraws on a terminal, s.
+    log_interval
+        Wall time between lines when ``stream`` is not a terminal, s.
+    """
+
+    def __init__(
+        self,
+        t_end: float,
+        *,
+        stream: IO[str] | None = None,
+        width: int = 30,
+        interval: float = 0.2,
+        log_interval: float = 10.0,
+    ) -> None:
+        self.t_end = t_end
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = width
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.interval = interval if self.tty else log_interval
+        self.started = time.perf_counter()
+        self._last_draw = -float("inf")
+        self.t = 0.0
+        self.steps = 0
+
+    def line(self, t: float, steps: int) -> str:
+        """The progress text at simulated time t after ``steps`` steps."""
+        elapsed = time.perf_counter() - self.started
+        fraction = min(max(t / self.t_end, 0.0), 1.0)
+        filled = int(round(fraction * self.width))
+        rate = steps / elapsed if elapsed > 0 else 0.0
+        eta = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("inf")
+        bar = "#" * filled + "-" * (self.width - filled)
+        return (
+            f"[{bar}] t = {t:.6g}/{self.t_end:g} s  {steps} steps  {rate:.0f} steps/s  "
+            f"elapsed {format_duration(elapsed)}  ETA {format_duration(eta)}"
+        )
+
+    def __call__(self, t: float, steps: int) -> None:
+        """Report simulated time t (s) after ``steps`` steps; redraws when due."""
+        self.t, self.steps = t, steps
+        now = time.perf_counter()
+        if now - self._last_draw >= self.interval:
+            self._draw()
+            self._last_draw = now
+
+    def _draw(self) -> None:
+        text = self.line(self.t, self.steps)
+        if self.tty:
+            self.stream.write("\r" + text + "\033[K")
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """Draw the final state and end the line."""
+        self._draw()
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
