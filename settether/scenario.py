@@ -446,8 +446,11 @@ class Solver(_Validated):
     dt: float = _param(0.05, "s", gt=0)
     #: augmented-Lagrangian penalty factor α (FFRF), in units of the system's mass
     penalty: float = _param(1e8, "", gt=0)
-    #: Newton tolerance on the position correction (relative to the coordinate scale)
-    tolerance: float = _param(1e-9, "", gt=0, lt=1)
+    #: Newton tolerance on the position correction (relative to the coordinate scale L);
+    #: small enough that the accumulated Newton error stays below the Δt² truncation error
+    #: of a Δt-refinement study (at 1e-9 it swamped the Δt = 0.0125 s runs of a 40 s
+    #: spin-up; at 1e-11 the observed order is 2.02, for 1.5 % more iterations)
+    tolerance: float = _param(1e-11, "", gt=0, lt=1)
     #: Newton iteration limit per step
     max_iterations: int = _param(30, "", ge=1, le=1000, integer=True)
     #: how many times a failing step may be halved before the run stops
