@@ -10,6 +10,8 @@
     settether verify [--level quick|full] [--json]
     settether sweep [SCENARIO] --grid key=v1,v2,... [--grid ...] [--model ffrf|ancf]
                     [--set key=value ...] [--out DIR] [--workers N | --scheduler ADDRESS]
+    settether reproduce [--out DIR] [--workers N | --scheduler ADDRESS] [--short]
+                        [--set key=value ...]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -96,6 +98,21 @@ def _parser() -> argparse.ArgumentParser:
     where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
     where.add_argument("--scheduler", help="address of a dask.distributed scheduler")
     sweep.add_argument("--plots", action="store_true", help="draw each run's plots")
+
+    reproduce = commands.add_parser(
+        "reproduce", help="the paper's Table I and Figs. 7-10 beside its findings"
+    )
+    reproduce.add_argument("--out", type=Path, default=Path("runs/reproduce"))
+    where = reproduce.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    where.add_argument("--scheduler", help="address of a dask.distributed scheduler")
+    reproduce.add_argument(
+        "--short", action="store_true", help="Table I and Figs. 7-8 only (no L = 100 m, ω = 1)"
+    )
+    reproduce.add_argument(
+        "--set", dest="overrides", action="extend", nargs="+", default=[],
+        metavar="KEY=VALUE", help="override fields of every case, e.g. solver.t_end=100",
+    )  # fmt: skip
     return parser
 
 
@@ -198,6 +215,13 @@ def _verify(args: argparse.Namespace) -> int:
     return EXIT_OK if report.passed else EXIT_RUN_NOT_COMPLETED
 
 
+def _report_run(summary: dict) -> None:
+    """One line per finished run of a sweep."""
+    state = "reused" if summary["skipped"] else summary["status"]
+    seconds = summary.get("wall_seconds", 0.0)
+    print(f"  {state:<11} {seconds:7.1f} s  {summary['directory']}", file=sys.stderr)
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from settether import study
 
@@ -211,19 +235,12 @@ def _sweep(args: argparse.Namespace) -> int:
     )  # fmt: skip
     print(f"settether: {len(cases)} runs on {where} -> {out}", file=sys.stderr)
 
-    def done(summary: dict) -> None:
-        state = "reused" if summary["skipped"] else summary["status"]
-        print(f"  {state:<11} {summary['directory']}", file=sys.stderr)
-
-    client = None
-    if args.scheduler:
-        from dask.distributed import Client
-
-        client = Client(args.scheduler)
+    client = _dask_client(args.scheduler)
     try:
         rows = study.run_sweep(
-            cases, out, workers=args.workers, client=client, plots=args.plots, on_done=done
-        )
+            cases, out, workers=args.workers, client=client, plots=args.plots,
+            on_done=_report_run,
+        )  # fmt: skip
     finally:
         if client is not None:
             client.close()
@@ -232,6 +249,36 @@ def _sweep(args: argparse.Namespace) -> int:
     completed = sum(row["status"] == "completed" for row in rows)
     print(f"settether: {completed}/{len(rows)} runs completed; index in {index}", file=sys.stderr)
     return EXIT_OK if completed == len(rows) else EXIT_RUN_NOT_COMPLETED
+
+
+def _dask_client(address: str | None):
+    if not address:
+        return None
+    from dask.distributed import Client
+
+    return Client(address)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from settether import reproduce
+
+    if args.workers < 1:
+        raise ScenarioError(f"--workers must be at least 1, got {args.workers}")
+    print(f"settether: reproducing the paper's cases -> {args.out}", file=sys.stderr)
+    client = _dask_client(args.scheduler)
+    try:
+        written = reproduce.reproduce(
+            args.out, workers=args.workers, client=client, overrides=args.overrides,
+            long=not args.short, on_done=_report_run,
+        )  # fmt: skip
+    finally:
+        if client is not None:
+            client.close()
+    print((args.out / "findings.md").read_text())
+    if "table1" in written:
+        print((args.out / "table1.md").read_text())
+    print(f"settether: wrote {', '.join(str(p) for p in written.values())}", file=sys.stderr)
+    return EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -245,6 +292,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "derive": _derive,
         "verify": _verify,
         "sweep": _sweep,
+        "reproduce": _reproduce,
     }
     try:
         return command[args.command](args)

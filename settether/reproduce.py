@@ -1,0 +1,368 @@
+"""The paper's Table I and Figures 7–10 (Valverde et al. 2003, §5), recomputed, beside the
+paper's stated findings (MODEL.md §6) measured on what this code computes.
+
+``settether reproduce [--out DIR] [--workers N | --scheduler ADDRESS]`` runs the paper's cases
+as one sweep (:mod:`settether.study`: resumable, local processes or a Dask cluster) and writes
+into ``DIR`` (default ``runs/reproduce``):
+
+- ``table1.csv``, ``table1.md``: the natural frequencies of the clamped tether with the
+  contactor for L = 30 and 100 m (both principal planes, torsion, axial): analytic
+  (:mod:`settether.analytic`), the FFRF model at the paper's n (6 and 15) and the ANCF
+  reference at its scenario's element count, with the relative errors;
+- ``fig7.png``: the contactor's trajectory and its X–Z projection, n = 6 at ω = 0.1 rad/s;
+- ``fig8.png``: X, Z, Y of the contactor for n = 1 (dotted), 3 (dashed), 6 (solid) at the
+  subcritical ω = 0.02 rad/s (a–c) and the supercritical ω = 0.1 rad/s (d–f);
+- ``fig9.png``, ``fig10.png``: L = 100 m, n = 15, ω = 0.4 rad/s: the contactor's X–Z path and
+  the tether's X–Y shapes;
+- ``omega1.png``: L = 30 m at ω = 1 rad/s: the tether's shapes;
+- ``findings.json``, ``findings.md``: each finding of the paper (its words, its number) next to
+  the value measured here and whether it holds. The paper's findings come from one model at a
+  modest resolution; they are hypotheses to test, not targets (MODEL.md §6): a finding that
+  does not hold is a result, and the command still succeeds.
+
+Every run lives in ``DIR/runs/<case>-<hash>/`` with its own results, summary and plots.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from settether import api, study
+from settether.results import RunResult, load_result
+from settether.scenario import Scenario, with_overrides
+
+__all__ = [
+    "FIGURE_8_CASES",
+    "Finding",
+    "LONG_CASES",
+    "findings",
+    "figure_7",
+    "figure_8",
+    "figure_9",
+    "figure_10",
+    "omega_one_shapes",
+    "reproduce",
+    "table_one",
+]
+
+#: Fig. 8: (ω label, n) → built-in scenario (L = 30 m, 10 s ramp, 1500 s)
+FIGURE_8_CASES = {
+    (regime, n): f"set30-{regime}-n{n}" for regime in ("sub", "super") for n in (1, 3, 6)
+}
+#: Figs. 9–10 (L = 100 m, n = 15, ω = 0.4 rad/s) and the ω = 1 rad/s case of §5
+LONG_CASES = {"fig9": "set100-op-n15", "omega1": "set30-omega1-n6"}
+#: Table I: tether length (m) → the scenario whose n, FE and mode counts the paper used there
+TABLE_ONE_SCENARIOS = {30.0: "set30-super-n6", 100.0: "set100-op-n15"}
+#: line style of each n in Fig. 8 (the paper's legend)
+STYLES = {1: ":", 3: "--", 6: "-"}
+
+
+def table_one() -> list[dict[str, Any]]:
+    """Rows of Table I: ``length`` (m), ``kind``, ``index``, ``analytic``, ``ffrf``, ``ancf``
+    (rad/s) and their relative errors ``ffrf_error``, ``ancf_error``."""
+    rows = []
+    for length, name in TABLE_ONE_SCENARIOS.items():
+        scenario = api.load(name)
+        ffrf = {(r.kind, r.index): r for r in api.modes(scenario, model="ffrf")}
+        ancf = {(r.kind, r.index): r for r in api.modes(_ancf(scenario), model="ancf")}
+        for key, row in ffrf.items():
+            other = ancf.get(key)
+            rows.append(
+                {
+                    "length": length,
+                    "kind": row.kind,
+                    "index": row.index,
+                    "analytic": row.omega_analytic,
+                    "ffrf": row.omega,
+                    "ffrf_error": row.relative_error,
+                    "ancf": other.omega if other else math.nan,
+                    "ancf_error": other.relative_error if other else math.nan,
+                }
+            )
+    return rows
+
+
+def _ancf(scenario: Scenario) -> Scenario:
+    """The ANCF twin of a scenario (Kelvin–Voigt: the ANCF model has no modal damping law;
+    the linear frequencies do not depend on damping)."""
+    return api.select_model(with_overrides(scenario, {"damping.law": '"kelvin-voigt"'}), "ancf")
+
+
+def figure_7(result: RunResult) -> Figure:
+    """Fig. 7: the contactor's trajectory in space and its X–Z projection."""
+    fig = Figure(figsize=(12, 5.5))
+    space = fig.add_subplot(1, 2, 1, projection="3d")
+    plane = fig.add_subplot(1, 2, 2)
+    pos = result.contactor_position
+    space.plot(pos[:, 0], pos[:, 2], pos[:, 1], lw=0.5)
+    space.set(xlabel="X (m)", ylabel="Z (m)", zlabel="Y (m)")
+    plane.plot(pos[:, 0], pos[:, 2], lw=0.5)
+    plane.plot([0.0], [0.0], "k+", ms=12)
+    plane.set_aspect("equal", adjustable="datalim")
+    plane.set(xlabel="X (m)", ylabel="Z (m)")
+    plane.grid(True, alpha=0.3)
+    fig.suptitle(f"Fig. 7: contactor trajectory, {_label(result)}")
+    return fig
+
+
+def figure_8(results: dict[tuple[str, int], RunResult]) -> Figure:
+    """Fig. 8: contactor X, Z, Y against time, n = 1, 3, 6, sub- and supercritical."""
+    fig = Figure(figsize=(15, 8))
+    axes = fig.subplots(2, 3, sharex=True)
+    letters = iter("abcdef")
+    omega = {regime: r.scenario.spin.omega_final for (regime, _), r in results.items()}
+    for row, regime in enumerate(("sub", "super")):
+        for column, (axis, name) in enumerate(((0, "X"), (2, "Z"), (1, "Y"))):
+            ax = axes[row, column]
+            for (case_regime, n), result in sorted(results.items()):
+                if case_regime == regime:
+                    ax.plot(
+                        result.time, result.contactor_position[:, axis], STYLES.get(n, "-"),
+                        lw=0.8, label=f"n = {n}",
+                    )  # fmt: skip
+            ax.set_title(f"({next(letters)}) {name}, ω = {omega[regime]:g} rad/s")
+            ax.set_ylabel(f"{name} (m)")
+            ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    axes[0, 0].legend()
+    fig.suptitle("Fig. 8: evolution of the contactor, L = 30 m (FFRF)")
+    return fig
+
+
+def figure_9(result: RunResult) -> Figure:
+    """Fig. 9: the contactor's path projected on the X–Z plane, L = 100 m."""
+    fig = Figure(figsize=(6.5, 6))
+    ax = fig.add_subplot()
+    pos = result.contactor_position
+    ax.plot(pos[:, 0], pos[:, 2], lw=0.6)
+    ax.plot([0.0], [0.0], "k+", ms=12)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set(xlabel="X (m)", ylabel="Z (m)", title=f"Fig. 9: contactor X–Z, {_label(result)}")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def figure_10(result: RunResult) -> Figure:
+    """Fig. 10: the tether's shape projected on the X–Y plane at the snapshot times."""
+    return _shapes(result, "Fig. 10: tether shape")
+
+
+def omega_one_shapes(result: RunResult) -> Figure:
+    """§5, L = 30 m at ω = 1 rad/s: the tether's shapes at the snapshot times."""
+    return _shapes(result, "ω = 1 rad/s: tether shape")
+
+
+def _shapes(result: RunResult, title: str) -> Figure:
+    fig = Figure(figsize=(11, 6))
+    side_x, side_z = fig.subplots(1, 2, sharey=True)
+    for t, points in zip(result.snapshot_times, result.snapshots, strict=True):
+        side_x.plot(points[:, 0], points[:, 1], label=f"t = {t:.4g} s")
+        side_z.plot(points[:, 2], points[:, 1], label=f"t = {t:.4g} s")
+    side_x.set(xlabel="X (m)", ylabel="Y (m)", title="X–Y")
+    side_z.set(xlabel="Z (m)", title="Z–Y")
+    for ax in (side_x, side_z):
+        ax.grid(True, alpha=0.3)
+    if len(result.snapshot_times):
+        side_z.legend(fontsize="small")
+    fig.suptitle(f"{title}, {_label(result)}")
+    return fig
+
+
+def _label(result: RunResult) -> str:
+    s = result.scenario
+    state = "" if result.status == "completed" else f", {result.status} at {result.t_reached:.4g} s"
+    return (
+        f"L = {s.tether.length:g} m, n = {s.ffrf.substructures}, "
+        f"ω = {s.spin.omega_final:g} rad/s{state}"
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Finding:
+    """One finding of the paper and what this code measures of it."""
+
+    #: short identifier
+    name: str
+    #: the paper's statement (§5, restated in MODEL.md §6)
+    paper: str
+    #: what is measured here, with its unit
+    measured: str
+    #: the measured value(s)
+    value: float | list[float]
+    #: True when the measurement agrees with the statement
+    holds: bool
+
+
+def _peak(result: RunResult, axis: int, after: float = 0.0) -> float:
+    keep = result.time >= after
+    return float(np.max(np.abs(result.contactor_position[keep, axis]), initial=0.0))
+
+
+#: a run "grows" when its peak radius rises by more than this factor from the second to the last
+#: fifth of the run (a bounded quasi-periodic motion varies its peaks by less: set30-super-n6
+#: 0.85, set30-super-n3 0.88; the growing set30-super-n1 1.75)
+GROWTH = 1.1
+
+
+def _radius_growth(result: RunResult) -> float:
+    """Peak distance of the contactor from the spin axis over the last fifth of the run divided
+    by that over the second fifth (> 1: growing; the first fifth holds the start-up)."""
+    r = np.hypot(result.contactor_position[:, 0], result.contactor_position[:, 2])
+    t, end = result.time, result.time[-1]
+    early = (t >= 0.2 * end) & (t < 0.4 * end)
+    late = t >= 0.8 * end
+    if not early.any() or not late.any() or np.max(r[early]) == 0.0:
+        return math.nan  # too few stored steps to tell
+    return float(np.max(r[late]) / np.max(r[early]))
+
+
+def findings(
+    fig8: dict[tuple[str, int], RunResult], long: dict[str, RunResult] | None = None
+) -> list[Finding]:
+    """The paper's findings (MODEL.md §6) measured on the runs of Fig. 8 and, when given, of
+    Figs. 9–10 and the ω = 1 rad/s case."""
+    out: list[Finding] = []
+    sub = [fig8[("sub", n)] for n in (1, 3, 6) if ("sub", n) in fig8]
+    peaks = [[_peak(r, 0), _peak(r, 2)] for r in sub]
+    out.append(Finding(
+        name="sub-bounded", paper="ω = 0.02 rad/s: bounded, under ≈ 8 m in X and ≈ 10 m in Z, "
+        "for n = 1, 3, 6", measured="peak |X|, |Z| for n = 1, 3, 6, m",
+        value=[v for pair in peaks for v in pair],
+        holds=all(x <= 8.0 and z <= 10.0 for x, z in peaks),
+    ))  # fmt: skip
+    if ("super", 1) in fig8:
+        growth = _radius_growth(fig8[("super", 1)])
+        out.append(Finding(
+            name="super-n1-grows", paper="ω = 0.1 rad/s, n = 1 (linear): the displacement grows "
+            "without bound (Newton fails near 14 m)",
+            measured="peak radius over the last fifth / over the second fifth of the run",
+            value=growth, holds=growth > GROWTH,
+        ))  # fmt: skip
+    if ("super", 6) in fig8:
+        r = fig8[("super", 6)]
+        x, z = _peak(r, 0), _peak(r, 2)
+        out.append(Finding(
+            name="super-n6-bounded", paper="ω = 0.1 rad/s, n = 6: bounded under ≈ 5 m (X) and "
+            "≈ 3 m (Z)", measured="peak |X|, |Z|, m", value=[x, z],
+            holds=x <= 5.0 and z <= 3.0 and r.status == "completed",
+        ))  # fmt: skip
+        twist = np.degrees(np.abs(r.twist))
+        start = float(np.max(twist[r.time <= 100.0], initial=0.0))
+        later = float(np.max(twist[r.time > 100.0], initial=0.0))
+        out.append(Finding(
+            name="super-n6-twist", paper="peak twist ≈ 0.91° during start-up, then ≈ 0.6° "
+            "vibration", measured="peak |twist| for t ≤ 100 s and t > 100 s, deg",
+            value=[start, later], holds=abs(start - 0.91) <= 0.2 and later <= 0.91,
+        ))  # fmt: skip
+    if ("super", 3) in fig8 and ("super", 6) in fig8:
+        r3, r6 = fig8[("super", 3)], fig8[("super", 6)]
+        radius = [float(np.max(np.hypot(r.contactor_position[:, 0], r.contactor_position[:, 2])))
+                  for r in (r3, r6)]  # fmt: skip
+        out.append(Finding(
+            name="super-n3-vs-n6", paper="ω = 0.1 rad/s: n = 3 slightly larger than n = 6",
+            measured="peak radius √(X² + Z²) for n = 3, 6, m", value=radius,
+            holds=radius[0] > radius[1],
+        ))  # fmt: skip
+    if long and "fig9" in long:
+        r = long["fig9"]
+        out.append(Finding(
+            name="l100-stops", paper="L = 100 m, ω = 0.4 rad/s: the tether takes its 4th mode "
+            "shape, grows, and the integration stops near 450 s",
+            measured="time reached, s (the scenario ends at its t_end)", value=r.t_reached,
+            holds=r.status == "failed" and 350.0 <= r.t_reached <= 550.0,
+        ))  # fmt: skip
+    if long and "omega1" in long:
+        r = long["omega1"]
+        growth = _radius_growth(r)
+        out.append(Finding(
+            name="omega1-unstable", paper="L = 30 m, ω = 1 rad/s: the tether takes its 3rd "
+            "mode shape and becomes unstable",
+            measured="peak radius over the last fifth / over the second fifth of the run",
+            value=growth, holds=r.status == "failed" or growth > GROWTH,
+        ))  # fmt: skip
+    return out
+
+
+def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
+    with (out / "table1.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    lines = [
+        "| L (m) | mode | analytic (rad/s) | FFRF (rad/s) | error | ANCF (rad/s) | error |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['length']:g} | {r['kind']} {r['index']} | {r['analytic']:.6g} | {r['ffrf']:.6g} "
+        f"| {r['ffrf_error']:+.2e} | {r['ancf']:.6g} | {r['ancf_error']:+.2e} |"
+        for r in rows
+    ]
+    (out / "table1.md").write_text("\n".join(lines) + "\n")
+
+
+def _write_findings(items: list[Finding], out: Path) -> None:
+    (out / "findings.json").write_text(json.dumps([asdict(f) for f in items], indent=1) + "\n")
+    lines = ["| finding | the paper | measured here | value | holds |", "|---|---|---|---|---|"]
+    for f in items:
+        value = f.value if isinstance(f.value, list) else [f.value]
+        shown = ", ".join(f"{v:.4g}" for v in value)
+        lines.append(f"| {f.name} | {f.paper} | {f.measured} | {shown} | {f.holds} |")
+    (out / "findings.md").write_text("\n".join(lines) + "\n")
+
+
+def reproduce(
+    out: str | Path = "runs/reproduce",
+    *,
+    workers: int = 1,
+    client: Any = None,
+    overrides: Sequence[str] = (),
+    long: bool = True,
+    table: bool = True,
+    on_done: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Path]:
+    """Run the paper's cases and write the table, figures and findings (module docstring).
+
+    ``overrides`` (``key=value``) apply to every case (e.g. a shorter ``solver.t_end`` for a
+    trial); ``long=False`` leaves out Figs. 9–10 and the ω = 1 rad/s case; ``table=False``
+    leaves out Table I. Returns the written files by name.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = dict(FIGURE_8_CASES)
+    if long:
+        names.update(LONG_CASES)
+    cases = [api.load(name, list(overrides)) for name in names.values()]
+    rows = study.run_sweep(
+        cases, out / "runs", workers=workers, client=client, plots=True, on_done=on_done
+    )
+    results = {key: load_result(row["directory"]) for key, row in zip(names, rows, strict=True)}
+    fig8 = {key: r for key, r in results.items() if isinstance(key, tuple)}
+    extra = {key: r for key, r in results.items() if isinstance(key, str)}
+    written: dict[str, Path] = {}
+    figures = {"fig7": figure_7(fig8[("super", 6)]), "fig8": figure_8(fig8)}
+    if long:
+        figures.update(
+            fig9=figure_9(extra["fig9"]),
+            fig10=figure_10(extra["fig9"]),
+            omega1=omega_one_shapes(extra["omega1"]),
+        )
+    for name, fig in figures.items():
+        path = out / f"{name}.png"
+        fig.savefig(path, dpi=120)
+        written[name] = path
+    _write_findings(findings(fig8, extra), out)
+    written["findings"] = out / "findings.md"
+    if table:
+        _write_table(table_one(), out)
+        written["table1"] = out / "table1.md"
+    return written
