@@ -240,6 +240,14 @@ def findings(
         value=[v for pair in peaks for v in pair],
         holds=all(x <= 8.0 and z <= 10.0 for x, z in peaks),
     ))  # fmt: skip
+    if ("sub", 1) in fig8 and ("sub", 6) in fig8:
+        ranges = [float(np.ptp(fig8[("sub", n)].contactor_position[:, 1])) for n in (1, 6)]
+        out.append(Finding(
+            name="y-only-nonlinear", paper="ω = 0.02 rad/s: no Y motion of the contactor in the "
+            "linear model (n = 1), Y motion in the nonlinear ones", measured="range of Y for "
+            "n = 1 and n = 6, m", value=ranges,
+            holds=ranges[0] < 1e-3 * ranges[1] and ranges[1] > 0.0,
+        ))  # fmt: skip
     if ("super", 1) in fig8:
         growth = _radius_growth(fig8[("super", 1)])
         out.append(Finding(
@@ -256,13 +264,17 @@ def findings(
             "≈ 3 m (Z)", measured="peak |X|, |Z|, m", value=[x, z],
             holds=x <= 5.0 and z <= 3.0 and r.status == "completed",
         ))  # fmt: skip
-        twist = np.degrees(np.abs(r.twist))
-        start = float(np.max(twist[r.time <= 100.0], initial=0.0))
-        later = float(np.max(twist[r.time > 100.0], initial=0.0))
+        twist = np.degrees(r.twist)
+        start = float(np.max(np.abs(twist[r.time <= 100.0]), initial=0.0))
+        later = twist[r.time > 100.0]
+        mean = float(np.mean(later)) if later.size else math.nan
+        amplitude = float(np.ptp(later) / 2.0) if later.size else math.nan
         out.append(Finding(
             name="super-n6-twist", paper="peak twist ≈ 0.91° during start-up, then ≈ 0.6° "
-            "vibration", measured="peak |twist| for t ≤ 100 s and t > 100 s, deg",
-            value=[start, later], holds=abs(start - 0.91) <= 0.2 and later <= 0.91,
+            "vibration about a stable twisted position",
+            measured="peak |twist| for t ≤ 100 s; mean and half peak-to-peak for t > 100 s, deg",
+            value=[start, mean, amplitude],
+            holds=abs(start - 0.91) <= 0.2 and abs(amplitude - 0.6) <= 0.2,
         ))  # fmt: skip
     if ("super", 3) in fig8 and ("super", 6) in fig8:
         r3, r6 = fig8[("super", 3)], fig8[("super", 6)]

@@ -9,16 +9,18 @@ from settether import api, cli, reproduce
 from settether.results import Recorder
 
 
-def synthetic(name, radius, *, twist_deg=0.5, status="completed", t_end=1500.0):
-    """A run of scenario ``name`` whose contactor circles the axis at ``radius(t)`` (m)."""
+def synthetic(name, radius, *, y=0.0, twist=lambda t: 0.5, status="completed", t_end=1500.0):
+    """A run of scenario ``name`` whose contactor circles the axis, ``radius(t)`` (m) in X and
+    half that in Z, moves along it by ``y`` (m) and twists by ``twist(t)`` (deg)."""
     rec = Recorder()
     for t in np.linspace(0.0, t_end, 301):
-        r = radius(t)
+        r, phase = radius(t), 0.1 * t
+        x, z = r * np.cos(phase), 0.5 * r * np.sin(phase)
         rec.record(
             time=t,
-            contactor_position=[r * np.cos(0.1 * t), 29.7, 0.5 * r * np.sin(0.1 * t)],
+            contactor_position=[x, 29.7 + y * np.sin(phase / 2), z],
             contactor_velocity=[0.0, 0.0, 0.0],
-            twist=np.radians(twist_deg) * np.sin(t),
+            twist=np.radians(twist(t)) * np.cos(0.5 * t),
             kinetic_energy=0.0, elastic_energy=0.0, dissipated_energy=0.0, drive_work=0.0,
             external_work=0.0, constraint_residual=0.0,
         )  # fmt: skip
@@ -48,17 +50,20 @@ def test_table_one_rows_are_the_analytic_values_beside_both_models():
 def test_findings_hold_for_the_paper_like_runs_and_fail_otherwise():
     def fig8(super_n1, super_n6):
         runs = {
-            ("sub", n): synthetic(f"set30-sub-n{n}", lambda t: 6.0) for n in (1, 3, 6)
-        }  # fmt: skip
+            ("sub", n): synthetic(f"set30-sub-n{n}", lambda t: 6.0, y=0.0 if n == 1 else 0.5)
+            for n in (1, 3, 6)
+        }
         runs[("super", 1)] = synthetic("set30-super-n1", super_n1)
         runs[("super", 3)] = synthetic("set30-super-n3", lambda t: 4.9)
-        runs[("super", 6)] = synthetic("set30-super-n6", super_n6, twist_deg=0.9)
+        runs[("super", 6)] = synthetic(
+            "set30-super-n6", super_n6, twist=lambda t: 0.9 if t <= 100.0 else 0.6
+        )
         return runs
 
     paper_like = {
         f.name: f for f in reproduce.findings(fig8(lambda t: 3.0 + t / 150.0, lambda t: 4.5))
     }
-    assert all(f.holds for name, f in paper_like.items() if name != "super-n6-twist")
+    assert all(f.holds for f in paper_like.values()), paper_like
     assert paper_like["super-n1-grows"].value > 1.0
     unlike = {f.name: f for f in reproduce.findings(fig8(lambda t: 4.0, lambda t: 7.0))}
     assert not unlike["super-n1-grows"].holds  # a bounded n = 1 run
