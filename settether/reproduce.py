@@ -159,7 +159,7 @@ def figure_10(result: RunResult) -> Figure:
 
 def omega_one_shapes(result: RunResult) -> Figure:
     """§5, L = 30 m at ω = 1 rad/s: the tether's shapes at the snapshot times."""
-    return _shapes(result, "ω = 1 rad/s: tether shape")
+    return _shapes(result, "§5, the 1 rad/s case: tether shape")
 
 
 def _shapes(result: RunResult, title: str) -> Figure:
