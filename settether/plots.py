@@ -77,8 +77,9 @@ def contactor_trajectory_3d(result: RunResult) -> Figure:
     return fig
 
 
-def tether_snapshots(result: RunResult) -> Figure:
-    """The tether's centreline at the snapshot times: X–Y and Z–Y side views."""
+def tether_snapshots(result: RunResult, title: str | None = None) -> Figure:
+    """The tether's centreline at the snapshot times: X–Y and Z–Y side views (``title``: the
+    figure's, instead of the scenario, model and status)."""
     fig = Figure(figsize=(10, 6))
     side_x, side_z = fig.subplots(1, 2, sharey=True)
     for t, points in zip(result.snapshot_times, result.snapshots, strict=True):
@@ -90,7 +91,7 @@ def tether_snapshots(result: RunResult) -> Figure:
         ax.grid(True, alpha=0.3)
     if len(result.snapshot_times):
         side_z.legend(fontsize="small")
-    fig.suptitle(_title(result, "tether shape"))
+    fig.suptitle(title if title is not None else _title(result, "tether shape"))
     return fig
 
 

@@ -37,6 +37,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from settether import api, study
+from settether.plots import tether_snapshots
 from settether.results import RunResult, load_result
 from settether.scenario import Scenario, with_overrides
 
@@ -154,28 +155,12 @@ def figure_9(result: RunResult) -> Figure:
 
 def figure_10(result: RunResult) -> Figure:
     """Fig. 10: the tether's shape projected on the X–Y plane at the snapshot times."""
-    return _shapes(result, "Fig. 10: tether shape")
+    return tether_snapshots(result, f"Fig. 10: tether shape, {_label(result)}")
 
 
 def omega_one_shapes(result: RunResult) -> Figure:
     """§5, L = 30 m at ω = 1 rad/s: the tether's shapes at the snapshot times."""
-    return _shapes(result, "§5, the 1 rad/s case: tether shape")
-
-
-def _shapes(result: RunResult, title: str) -> Figure:
-    fig = Figure(figsize=(11, 6))
-    side_x, side_z = fig.subplots(1, 2, sharey=True)
-    for t, points in zip(result.snapshot_times, result.snapshots, strict=True):
-        side_x.plot(points[:, 0], points[:, 1], label=f"t = {t:.4g} s")
-        side_z.plot(points[:, 2], points[:, 1], label=f"t = {t:.4g} s")
-    side_x.set(xlabel="X (m)", ylabel="Y (m)", title="X–Y")
-    side_z.set(xlabel="Z (m)", title="Z–Y")
-    for ax in (side_x, side_z):
-        ax.grid(True, alpha=0.3)
-    if len(result.snapshot_times):
-        side_z.legend(fontsize="small")
-    fig.suptitle(f"{title}, {_label(result)}")
-    return fig
+    return tether_snapshots(result, f"§5, the 1 rad/s case: tether shape, {_label(result)}")
 
 
 def _label(result: RunResult) -> str:
