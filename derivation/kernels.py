@@ -44,6 +44,7 @@ SECTION_SIZE = 12
 KERNEL_NAMES = (
     "mass",
     "mass_product_jacobian",
+    "forces",
     "inertial",
     "elastic",
     "damping",
@@ -162,6 +163,7 @@ class Kernels:
     data: KernelData
     mass: ca.Function
     mass_product_jacobian: ca.Function
+    forces: ca.Function
     inertial: ca.Function
     elastic: ca.Function
     damping: ca.Function
@@ -193,11 +195,15 @@ class Kernels:
         The fast path: it skips CasADi's argument conversion (≈ 0.1–1 ms per call). Inputs
         by name, shaped as the mapped Function's (e.g. ``x`` b×n); returns fresh arrays.
         """
+        return self.numeric(name)(**inputs)
+
+    def numeric(self, name: str) -> NumericFunction:
+        """The :class:`NumericFunction` of kernel ``name`` (built once, then kept)."""
         numeric = self._numeric.get(name)
         if numeric is None:
             numeric = NumericFunction(getattr(self, name))
             self._numeric[name] = numeric
-        return numeric(**inputs)
+        return numeric
 
     @property
     def block_size(self) -> int:
@@ -222,6 +228,28 @@ class NumericFunction:
             self._buffer.set_arg(i, memoryview(array))
         for i, array in enumerate(self._outputs):
             self._buffer.set_res(i, memoryview(array))
+        # the same buffers as 2-D arrays in CasADi's column-major layout (for :meth:`into`)
+        self._input_views = [
+            array.reshape(shape[::-1]).T for array, shape in zip(
+                self._inputs, self._in_shapes.values(), strict=True
+            )
+        ]  # fmt: skip
+        self._output_views = [
+            array.reshape(shape[::-1]).T
+            for array, shape in zip(self._outputs, self._out_shapes, strict=True)
+        ]
+
+    def into(self, *inputs: np.ndarray) -> list[np.ndarray]:
+        """The time-stepping fast path: positional inputs, broadcast into the input buffers
+        (e.g. one (3, 1) column to every substructure's), and the outputs returned as 2-D
+        *views* of the output buffers, overwritten by the next call: consume or copy them at
+        once."""
+        for view, value in zip(self._input_views, inputs, strict=True):
+            view[...] = value
+        self._evaluate()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"{self.function.name()} failed with code {self._buffer.ret()}")
+        return self._output_views
 
     def __call__(self, **inputs: np.ndarray) -> dict[str, np.ndarray]:
         if inputs.keys() != self._in_shapes.keys():
@@ -344,6 +372,9 @@ def build_functions(data: KernelData) -> list[ca.Function]:
     return [
         kernel("mass", {"x": x}, {"M": M}),
         kernel("mass_product_jacobian", {"x": x, "a": a_in}, {"dMa_dx": ca.jacobian(Ma, x)}),
+        kernel(
+            "forces", {"x": x, "xd": xd, "a0": a0, "f": f}, {"Q": Qv + Qe + Qd + Qf}
+        ),  # the Newton residual's forces, without the Jacobians the tangent alone needs
         kernel(
             "inertial",
             {"x": x, "xd": xd},

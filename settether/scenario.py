@@ -322,7 +322,8 @@ class InitialDeviation(_Validated):
 
     ``curvature``: a stress-free (residual) uniform curvature in one plane, sized so that the
     stress-free tip lies ``tip_offset_fraction``·L off the axis, at rest. ``deflection``: a
-    straight stress-free tether, bent elastically into that same arc at t = 0, at rest.
+    straight stress-free tether, bent elastically into that arc at t = 0, at rest (in the FFRF
+    model with the arc's bending amplitudes only, :mod:`settether.model.initial`).
     ``none``: straight and unstressed.
     """
 

@@ -77,8 +77,9 @@ def consistent_initial_state(
 ) -> StepState:
     """Consistent initial conditions: the state closest to (q0, q̇0) in the mass metric.
 
-    q is the M(q0)-orthogonal projection of q0 onto Φ(q, t0) = 0, q̇ that of q̇0 onto
-    Φ_q q̇ + Φ_t = 0; q̈ and λ solve eq. 23 with Φ_q q̈ + Φ̇_q q̇ + Φ̇_t = 0.
+    q is the M(q0)-orthogonal projection of q0 onto Φ(q, t0) = 0, q̇ the M(q)-orthogonal
+    projection of q̇0 onto Φ_q q̇ + Φ_t = 0; q̈ and λ solve eq. 23 at (q, q̇) with
+    Φ_q q̈ + Φ̇_q q̇ + Φ̇_t = 0.
 
     Raises
     ------
@@ -117,6 +118,7 @@ def consistent_initial_state(
             dq = solve(M @ (q - q0) + Phi_q.T @ (sigma + abar * Phi))
             q = q - dq
             dq_norm = max_abs(dq)
+        M = system.mass(q)  # the velocity and acceleration problems are posed at q
         solve = factorise(M + penalty_matrix(Phi_q, abar))
         b = system.constraint_time_derivative(q, t0)
         qd, _, _, residual, ok = augmented_projection(
@@ -227,11 +229,8 @@ def step(
                 raise failure("non-finite Newton correction")
             # slow: renew the tangent at the next iterate (unless that one has converged)
             slow = options.position_tol < dq_norm > options.contraction_limit * previous
-        if tangent.solve is None:
-            tangent.factorise(
-                system, q=q, qd=qd, qdd=qdd, t=t1, lam=lam,
-                M=system.mass(q), Phi_q=Phi_q, dt=dt, alpha=alpha,
-            )  # fmt: skip
+        # here the tangent holds a factorisation: the loop breaks only after an iteration that
+        # solved with one, and it is renewed at once wherever it is invalidated
         if reused and tangent.factorisations == factorisations:
             tangent.accept_reuse()
         elif reused:

@@ -23,7 +23,10 @@ the same amplitudes a⁰:
 
 Kinds (:class:`~settether.scenario.InitialDeviation`): ``curvature`` (default): stress-free arc,
 q⁰ on it, elastic reference a_ref = a⁰ (no initial stress); ``deflection``: straight
-stress-free tether (a_ref = 0) bent onto the same arc at t = 0; ``none``: straight, a = 0.
+stress-free tether (a_ref = 0) given the arc's bending amplitudes at t = 0, without its axial
+ones (no axial prestress): every substructure keeps its chord length l, so the sections chain
+out slightly beyond the arc (tip 35 mm further along the axis for n = 3, 9 mm for n = 6 on
+the quick tether; the ANCF reference starts on the arc itself); ``none``: straight, a = 0.
 """
 
 from __future__ import annotations
@@ -34,7 +37,6 @@ import numpy as np
 from scipy.integrate import simpson
 
 from settether.model.layout import Layout, amplitude_groups
-from settether.model.system import evaluate
 from settether.scenario import Scenario
 
 __all__ = [
@@ -56,8 +58,6 @@ class InitialConfiguration:
     q0: np.ndarray
     #: stress-free amplitudes a_ref of every substructure, (n_a, n): the ``a0`` kernel input
     a_ref: np.ndarray
-    #: curvature κ of the initial arc, 1/m (0: straight)
-    curvature: float
 
 
 def arc_sections(length: float, n: int, curvature: float, plane: str) -> np.ndarray:
@@ -108,12 +108,11 @@ def assemble_coordinates(
     return np.concatenate([blocks.T.ravel(), sections[-1]])
 
 
-def static_measures(constraints, layout: Layout, sections: np.ndarray) -> np.ndarray:
+def static_measures(kernels, layout: Layout, sections: np.ndarray) -> np.ndarray:
     """η(p) of every substructure, (6, n): the constraint measures of the section coordinates,
     from the ``constraints`` kernel at a = 0 (docs/coordinates.md: Φ₁…₆ = η − η(p))."""
     q = assemble_coordinates(layout, sections, np.zeros((layout.n_a, layout.n)))
-    phi, _ = evaluate(constraints, layout.local_y(q))
-    return -phi[:6]
+    return -kernels.evaluate("constraints", y=layout.local_y(q))["phi"][:6]
 
 
 def arc_modal_amplitudes(
@@ -153,21 +152,20 @@ def initial_configuration(scenario: Scenario, layout: Layout, kernels) -> Initia
             plot_y=data.plot_y,
             plot_shapes=data.plot_shapes,
             stiffness=data.stiffness,
-            curvature=kappa,
             plane=deviation.plane,
             bending_stiffness=material.EI_x if deviation.plane == "u" else material.EI_z,
             axial_stiffness=material.EA,
+            curvature=kappa,
         )
-        amplitudes[:6] = static_measures(kernels.constraints, layout, sections)
+        amplitudes[:6] = static_measures(kernels, layout, sections)
         amplitudes[6:] = xi[:, None]
     if deviation.kind != "deflection":
         a_ref = amplitudes
     else:
-        # bent elastically: the arc's bending amplitudes only, the sections chained from them
+        # bent elastically: the arc's bending amplitudes only (module docstring), the sections
+        # chained from them
         stretch = amplitude_groups(kernels.config.modes)["axial"]
         amplitudes[stretch] = 0.0
         sections = chain_sections(scenario.tether.length / layout.n, amplitudes)
         a_ref = np.zeros_like(amplitudes)
-    return InitialConfiguration(
-        q0=assemble_coordinates(layout, sections, amplitudes), a_ref=a_ref, curvature=kappa
-    )
+    return InitialConfiguration(q0=assemble_coordinates(layout, sections, amplitudes), a_ref=a_ref)

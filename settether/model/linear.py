@@ -22,10 +22,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg
 
-from settether.model.config import load_model_kernels
-from settether.model.initial import arc_sections, assemble_coordinates
 from settether.model.layout import KINDS, amplitude_groups
-from settether.model.system import TetherSystem
+from settether.model.run import build_system
 from settether.scenario import Scenario
 
 __all__ = ["KINDS", "Mode", "natural_modes"]
@@ -60,12 +58,8 @@ def natural_modes(scenario: Scenario, *, kernels=None) -> list[Mode]:
         deviation=replace(scenario.deviation, kind="none"),
         drag=replace(scenario.drag, enabled=False),
     )
-    kernels = load_model_kernels(straight) if kernels is None else kernels
-    n, n_a = kernels.config.n_substructures, kernels.n_amplitudes
-    system = TetherSystem(scenario=straight, kernels=kernels, a_ref=np.zeros((n_a, n)))
-    lay = system.layout
-    sections = arc_sections(scenario.tether.length, n, 0.0, "u")
-    q = assemble_coordinates(lay, sections, np.zeros((n_a, n)))
+    system, q = build_system(straight, kernels)
+    lay, kernels = system.layout, system.kernels
     zero = np.zeros_like(q)
     M = system.mass(q).toarray()
     dQ_dq, _ = system.force_jacobians(q, zero, 0.0)

@@ -74,7 +74,7 @@ class OutputTracker:
             t,
             s.damping_power(qd),
             s.drive_power(lam, t),
-            s.external_power(q, qd, t) if s.scenario.drag.enabled else 0.0,
+            s.external_power(q, qd, t),
         )
 
     def start(self, t: float, q: np.ndarray, qd: np.ndarray, lam: np.ndarray) -> None:

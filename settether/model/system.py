@@ -23,42 +23,7 @@ from settether.model import contactor, drive
 from settether.model.layout import SECTION, BlockPattern, Layout
 from settether.scenario import Scenario
 
-__all__ = ["TetherSystem", "evaluate"]
-
-
-class CompiledKernel:
-    """A mapped CasADi Function evaluated in place on preallocated NumPy buffers.
-
-    Calling it copies (and broadcasts) each argument into its input buffer, evaluates, and
-    returns the outputs as 2-D *views* of the output buffers (CasADi's column-major layout):
-    they are overwritten by the next call, so callers consume or copy them at once.
-    """
-
-    def __init__(self, function) -> None:
-        self.function = function
-        self._buffer, self._evaluate = function.buffer()
-        self._inputs, self._outputs = [], []
-        for i in range(function.n_in()):
-            rows, cols = function.size_in(i)
-            flat = np.zeros(rows * cols)
-            self._buffer.set_arg(i, memoryview(flat))
-            self._inputs.append(flat.reshape(cols, rows).T)
-        for j in range(function.n_out()):
-            rows, cols = function.size_out(j)
-            flat = np.zeros(rows * cols)
-            self._buffer.set_res(j, memoryview(flat))
-            self._outputs.append(flat.reshape(cols, rows).T)
-
-    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
-        for view, value in zip(self._inputs, args, strict=True):
-            view[...] = value
-        self._evaluate()
-        return self._outputs
-
-
-def evaluate(function, *args) -> list[np.ndarray]:
-    """Call a CasADi Function once; its outputs as dense 2-D NumPy arrays (owned copies)."""
-    return [np.array(out) for out in CompiledKernel(function)(*args)]
+__all__ = ["TetherSystem"]
 
 
 class TetherSystem:
@@ -98,7 +63,10 @@ class TetherSystem:
         )
         self._y_pattern = lay.y_pattern()
         self._jacobian_pattern = lay.jacobian_pattern()
-        self._k = {name: CompiledKernel(getattr(kernels, name)) for name in KERNEL_NAMES}
+        #: the kernels' fast paths (:meth:`derivation.kernels.NumericFunction.into`): their
+        #: outputs are views, overwritten by the next call of the same kernel
+        self._k = {name: kernels.numeric(name).into for name in KERNEL_NAMES}
+        self._drag = scenario.drag.enabled
 
     # ---- helpers -------------------------------------------------------------------------
     def _scatter(self, local: np.ndarray) -> np.ndarray:
@@ -127,33 +95,38 @@ class TetherSystem:
         (J,) = self._k["mass_product_jacobian"](lay.local_x(q), lay.local_x(a))
         return self._x_pattern.assemble(J)
 
-    def _local_forces(self, x: np.ndarray, xd: np.ndarray, t: float):
-        Qv, dQv_dx, dQv_dxd = self._k["inertial"](x, xd)
-        Qe, dQe_dx = self._k["elastic"](x, self.a_ref)
-        Qd, dQd_dxd = self._k["damping"](xd)
-        Qf, dQf_dx = self._k["load"](x, self.drag(t))
-        return (Qv, Qe, Qd, Qf), (dQv_dx + dQe_dx + dQf_dx, dQv_dxd + dQd_dxd)
-
     def force_terms(self, q: np.ndarray, qd: np.ndarray, t: float) -> dict[str, np.ndarray]:
         """The global generalised forces by kind: inertial (quadratic velocity), elastic,
-        damping, external (drag), each (n_q,)."""
+        damping, external (drag), each (n_q,), N."""
         lay = self.layout
-        terms, _ = self._local_forces(lay.local_x(q), lay.local_x(qd), t)
-        names = ("inertial", "elastic", "damping", "external")
-        return {name: self._scatter(Q) for name, Q in zip(names, terms, strict=True)}
+        x, xd = lay.local_x(q), lay.local_x(qd)
+        terms = {
+            "inertial": self._k["inertial"](x, xd)[0],
+            "elastic": self._k["elastic"](x, self.a_ref)[0],
+            "damping": self._k["damping"](xd)[0],
+            "external": self._k["load"](x, self.drag(t))[0],
+        }
+        return {name: self._scatter(Q) for name, Q in terms.items()}
 
     def forces(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
-        """Q(q, q̇, t) = Q_v + Q_e + Q_d + Q_f, N (generalised)."""
+        """Q(q, q̇, t) = Q_v + Q_e + Q_d + Q_f, N (generalised): one kernel call, no
+        Jacobians (the Newton residual needs Q at every iteration, the tangent its
+        Jacobians only when it is renewed)."""
         lay = self.layout
-        terms, _ = self._local_forces(lay.local_x(q), lay.local_x(qd), t)
-        return self._scatter(sum(terms))
+        (Q,) = self._k["forces"](lay.local_x(q), lay.local_x(qd), self.a_ref, self.drag(t))
+        return self._scatter(Q)
 
     def force_jacobians(
         self, q: np.ndarray, qd: np.ndarray, t: float
     ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """(∂Q/∂q, ∂Q/∂q̇)."""
+        """(∂Q/∂q, ∂Q/∂q̇); the drag's term only when the drag is on."""
         lay = self.layout
-        _, (dQ_dq, dQ_dqd) = self._local_forces(lay.local_x(q), lay.local_x(qd), t)
+        x, xd = lay.local_x(q), lay.local_x(qd)
+        _, dQv_dx, dQv_dxd = self._k["inertial"](x, xd)
+        dQ_dq = dQv_dx + self._k["elastic"](x, self.a_ref)[1]
+        if self._drag:
+            dQ_dq += self._k["load"](x, self.drag(t))[1]
+        dQ_dqd = dQv_dxd + self._k["damping"](xd)[1]
         return self._x_pattern.assemble(dQ_dq), self._x_pattern.assemble(dQ_dqd)
 
     def constraints(self, q: np.ndarray, t: float) -> np.ndarray:
@@ -205,7 +178,9 @@ class TetherSystem:
         return float(-np.sum(Qd * xd))
 
     def external_power(self, q: np.ndarray, qd: np.ndarray, t: float) -> float:
-        """q̇ᵀ Q_f, the power of the drag, W."""
+        """q̇ᵀ Q_f, the power of the drag, W (zero when the drag is off)."""
+        if not self._drag:
+            return 0.0
         lay = self.layout
         x, xd = lay.local_x(q), lay.local_x(qd)
         Qf, _ = self._k["load"](x, self.drag(t))

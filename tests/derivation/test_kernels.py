@@ -174,6 +174,21 @@ def test_inertia_and_load_agree_with_the_numpy_oracle(kernels, sx, modes, x, xd,
     three_way(kernels, sx, "centreline", expected, x=x)
 
 
+@settings(max_examples=10)
+@given(x=columns(B), xd=columns(B), a0=columns(N_A), f=columns(3))
+def test_residual_forces_are_the_sum_of_the_four_kinds(kernels, sx, modes, x, xd, a0, f):
+    """The ``forces`` kernel (the Newton residual's) against the oracle's Q_v and Q_f plus the
+    elastic and damping forces −K(a − a0), −C ȧ on the amplitudes."""
+    K, C = kernels.data.stiffness, kernels.data.damping
+    expected = []
+    for k in range(N):
+        Q = oracle.quadratic_velocity_forces(modes, x[:, k], xd[:, k])
+        Q = Q + oracle.distributed_load(modes, x[:, k], f[:, k])
+        Q[SECTION_SIZE:] -= K @ (x[SECTION_SIZE:, k] - a0[:, k]) + C @ xd[SECTION_SIZE:, k]
+        expected.append({"Q": Q})
+    three_way(kernels, sx, "forces", expected, x=x, xd=xd, a0=a0, f=f)
+
+
 @settings(max_examples=15)
 @given(y=columns(B + 12), yd=columns(B + 12), lam=columns(12))
 def test_constraints_agree_with_the_numpy_oracle(kernels, sx, y, yd, lam):

@@ -66,7 +66,7 @@ def test_chained_sections_reproduce_their_amplitudes():
     amplitudes = np.zeros((system.layout.n_a, 3))
     amplitudes[:6] = rng.normal(scale=0.05, size=(6, 3))
     sections = chain_sections(scenario.tether.length / 3, amplitudes)
-    eta = static_measures(system.kernels.constraints, system.layout, sections)
+    eta = static_measures(system.kernels, system.layout, sections)
     np.testing.assert_allclose(eta, amplitudes[:6], atol=1e-14)
 
 
@@ -82,3 +82,22 @@ def test_deflection_starts_bent_and_stressed_in_bending_only():
     )
     tip = system.contactor_centre(q0)
     assert tip[0] == pytest.approx(0.125 * bent.tether.length, rel=0.02)
+
+
+def test_consistent_initial_state_solves_eq_23_at_the_projected_configuration():
+    """Off the constraint manifold, the projection moves q; q̈ and λ must then satisfy eq. 23
+    with M at the new q (the tether's M depends on q, unlike a rigid body's in natural
+    coordinates)."""
+    from settether.integrator import consistent_initial_state
+    from settether.model.config import integrator_options
+
+    scenario = api.load("quick", ["ffrf.substructures=2"])
+    system, q_start = build_system(scenario)
+    options = integrator_options(scenario, system, q_start)
+    q0 = q_start + 1e-5 * np.random.default_rng(5).standard_normal(q_start.size)
+    state = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+    assert np.max(np.abs(state.q - q0)) > 1e-6  # the projection did move q
+    Phi_q = system.constraint_jacobian(state.q, 0.0)
+    Q = system.forces(state.q, state.qd, 0.0)
+    residual = system.mass(state.q) @ state.qdd + Phi_q.T @ state.lam - Q
+    assert np.max(np.abs(residual)) <= 1e-6 * max(np.max(np.abs(Q)), 1.0)
