@@ -36,6 +36,31 @@ __all__ = ["main"]
 EXIT_OK, EXIT_RUN_NOT_COMPLETED, EXIT_USAGE = 0, 1, 2
 
 
+class UsageError(ValueError):
+    """Bad command-line input that is not a scenario field (exit status 2)."""
+
+
+def _positive_int(text: str) -> int:
+    """An argparse type: an integer ≥ 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
+
+
+def _output_directory(out: Path) -> Path:
+    """``out``, created (with its parents) before any work is done, or a :class:`UsageError`
+    naming it."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"--out {str(out)!r} cannot be used as a directory: {error}") from error
+    return out
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="settether",
@@ -95,7 +120,9 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sweep.add_argument("--out", type=Path, help="sweep directory (default: runs/sweep-<name>)")
     where = sweep.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    where.add_argument(
+        "--workers", type=_positive_int, default=1, help="local processes (default 1)"
+    )
     where.add_argument("--scheduler", help="address of a dask.distributed scheduler")
     sweep.add_argument("--plots", action="store_true", help="draw each run's plots")
 
@@ -104,7 +131,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     reproduce.add_argument("--out", type=Path, default=Path("runs/reproduce"))
     where = reproduce.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    where.add_argument(
+        "--workers", type=_positive_int, default=1, help="local processes (default 1)"
+    )
     where.add_argument("--scheduler", help="address of a dask.distributed scheduler")
     reproduce.add_argument(
         "--short", action="store_true", help="Table I and Figs. 7-8 only (no L = 100 m, ω = 1)"
@@ -127,7 +156,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 
 def _run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
-    out = args.out if args.out is not None else Path("runs") / scenario.name
+    out = _output_directory(args.out if args.out is not None else Path("runs") / scenario.name)
     print(
         f"settether: running {scenario.name!r} with the {scenario.model} model to "
         f"t = {scenario.solver.t_end:g} s (dt = {scenario.solver.dt:g} s) -> {out}",
@@ -208,9 +237,13 @@ def _derive(args: argparse.Namespace) -> int:
 def _verify(args: argparse.Namespace) -> int:
     from settether import verify
 
-    report = verify.verify(
-        level=args.level, progress=lambda m: print(f"verify: {m}", file=sys.stderr)
-    )
+    try:
+        report = verify.verify(
+            level=args.level, progress=lambda m: print(f"verify: {m}", file=sys.stderr)
+        )
+    except RuntimeError as error:  # a comparison run failed: no check can be made
+        print(f"settether: verify stopped: {error}", file=sys.stderr)
+        return EXIT_RUN_NOT_COMPLETED
     print(json.dumps(report.to_dict(), indent=2) if args.json else report.table())
     return EXIT_OK if report.passed else EXIT_RUN_NOT_COMPLETED
 
@@ -227,9 +260,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
     base = api.select_model(api.load(args.scenario, args.overrides), args.model)
     cases = study.grid(base, study.parse_grid(args.grid))
-    if args.workers < 1:
-        raise ScenarioError(f"--workers must be at least 1, got {args.workers}")
     out = args.out if args.out is not None else Path("runs") / f"sweep-{base.name}"
+    _output_directory(out)
     where = f"the Dask scheduler {args.scheduler}" if args.scheduler else (
         f"{args.workers} local process{'es' if args.workers > 1 else ''}"
     )  # fmt: skip
@@ -244,26 +276,32 @@ def _sweep(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    index = out / "sweep.json"
-    index.write_text(json.dumps({"cases": rows}, indent=1) + "\n")
+    index = out / study.INDEX
     completed = sum(row["status"] == "completed" for row in rows)
     print(f"settether: {completed}/{len(rows)} runs completed; index in {index}", file=sys.stderr)
     return EXIT_OK if completed == len(rows) else EXIT_RUN_NOT_COMPLETED
 
 
 def _dask_client(address: str | None):
+    """A client of the dask.distributed scheduler at ``address`` (None: none asked for)."""
     if not address:
         return None
-    from dask.distributed import Client
-
-    return Client(address)
+    try:
+        from dask.distributed import Client
+    except ImportError as error:
+        raise UsageError(
+            "--scheduler needs dask.distributed: pip install 'settether[cluster]'"
+        ) from error
+    try:
+        return Client(address, timeout=10)
+    except OSError as error:
+        raise UsageError(f"--scheduler {address!r} cannot be reached: {error}") from error
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     from settether import reproduce
 
-    if args.workers < 1:
-        raise ScenarioError(f"--workers must be at least 1, got {args.workers}")
+    _output_directory(args.out)
     print(f"settether: reproducing the paper's cases -> {args.out}", file=sys.stderr)
     client = _dask_client(args.scheduler)
     try:
@@ -298,6 +336,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return command[args.command](args)
     except ScenarioError as error:
         print(f"settether: invalid scenario: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except UsageError as error:
+        print(f"settether: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("settether: interrupted", file=sys.stderr)

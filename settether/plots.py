@@ -37,8 +37,9 @@ def _title(result: RunResult, what: str) -> str:
     return f"{result.scenario.name} ({result.model}): {what}{state}"
 
 
-def contactor_xz(result: RunResult) -> Figure:
-    """The contactor's path projected on the X–Z plane (normal to the spin axis)."""
+def contactor_xz(result: RunResult, title: str | None = None) -> Figure:
+    """The contactor's path projected on the X–Z plane (normal to the spin axis); ``title``:
+    the plot's, instead of the scenario, model and status."""
     fig = Figure(figsize=(6, 6))
     ax = fig.add_subplot()
     pos = result.contactor_position
@@ -49,7 +50,8 @@ def contactor_xz(result: RunResult) -> Figure:
         ax.legend()
     ax.plot([0.0], [0.0], "k+", ms=12)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set(xlabel="X (m)", ylabel="Z (m)", title=_title(result, "contactor X–Z"))
+    ax.set(xlabel="X (m)", ylabel="Z (m)")
+    ax.set_title(title if title is not None else _title(result, "contactor X–Z"))
     ax.grid(True, alpha=0.3)
     return fig
 
@@ -108,7 +110,8 @@ def twist_history(result: RunResult) -> Figure:
 
 
 def energy_balance(result: RunResult) -> Figure:
-    """T, U, E = T + U, dissipated D, drive work W and the balance E + D − E(0) − W."""
+    """T, U, E = T + U, dissipated D, drive work W, drag work W_f and the balance
+    E + D − E(0) − W − W_f."""
     fig = Figure(figsize=(8, 7))
     top, bottom = fig.subplots(2, 1, sharex=True)
     t = result.time
@@ -118,13 +121,13 @@ def energy_balance(result: RunResult) -> Figure:
         (result.total_energy, "total E"),
         (result.dissipated_energy, "dissipated D"),
         (result.drive_work, "drive work W"),
-        (result.external_work, "drag work"),
+        (result.external_work, "drag work W_f"),
     ):
         top.plot(t, values, label=label, lw=0.8)
     top.set(ylabel="J", title=_title(result, "energy"))
     top.legend(fontsize="small")
     bottom.plot(t, result.energy_balance_residual, lw=0.8)
-    bottom.set(xlabel="t (s)", ylabel="E + D − E(0) − W (J)")
+    bottom.set(xlabel="t (s)", ylabel="E + D − E(0) − W − W_f (J)")
     for ax in (top, bottom):
         ax.grid(True, alpha=0.3)
     return fig

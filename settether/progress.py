@@ -55,17 +55,24 @@ class ProgressBar:
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.interval = interval if self.tty else log_interval
         self.started = time.perf_counter()
+        #: (wall time, simulated time, steps) of the first report: rate and ETA are measured
+        #: from it, so the set-up before the first step (kernel compilation) does not enter
+        self._origin: tuple[float, float, int] | None = None
         self._last_draw = -float("inf")
         self.t = 0.0
         self.steps = 0
 
     def line(self, t: float, steps: int) -> str:
         """The progress text at simulated time t after ``steps`` steps."""
-        elapsed = time.perf_counter() - self.started
+        now = time.perf_counter()
+        elapsed = now - self.started
         fraction = min(max(t / self.t_end, 0.0), 1.0)
         filled = int(round(fraction * self.width))
-        rate = steps / elapsed if elapsed > 0 else 0.0
-        eta = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("inf")
+        wall0, t0, steps0 = self._origin if self._origin is not None else (self.started, 0.0, 0)
+        running = now - wall0
+        done = fraction - min(max(t0 / self.t_end, 0.0), 1.0)
+        rate = (steps - steps0) / running if running > 0 else 0.0
+        eta = running * (1.0 - fraction) / done if done > 0 else float("inf")
         bar = "#" * filled + "-" * (self.width - filled)
         return (
             f"[{bar}] t = {t:.6g}/{self.t_end:g} s  {steps} steps  {rate:.0f} steps/s  "
@@ -76,6 +83,8 @@ class ProgressBar:
         """Report simulated time t (s) after ``steps`` steps; redraws when due."""
         self.t, self.steps = t, steps
         now = time.perf_counter()
+        if self._origin is None:
+            self._origin = (now, t, steps)
         if now - self._last_draw >= self.interval:
             self._draw()
             self._last_draw = now

@@ -37,8 +37,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from settether import api, study
-from settether.plots import tether_snapshots
-from settether.results import RunResult, load_result
+from settether.plots import contactor_xz, tether_snapshots
+from settether.results import RunResult, json_ready, load_result
 from settether.scenario import Scenario, with_overrides
 
 __all__ = [
@@ -67,12 +67,13 @@ TABLE_ONE_SCENARIOS = {30.0: "set30-super-n6", 100.0: "set100-op-n15"}
 STYLES = {1: ":", 3: "--", 6: "-"}
 
 
-def table_one() -> list[dict[str, Any]]:
+def table_one(overrides: Sequence[str] = ()) -> list[dict[str, Any]]:
     """Rows of Table I: ``length`` (m), ``kind``, ``index``, ``analytic``, ``ffrf``, ``ancf``
-    (rad/s) and their relative errors ``ffrf_error``, ``ancf_error``."""
+    (rad/s) and their relative errors ``ffrf_error``, ``ancf_error``; ``overrides``
+    (``key=value``) apply to both scenarios."""
     rows = []
     for length, name in TABLE_ONE_SCENARIOS.items():
-        scenario = api.load(name)
+        scenario = api.load(name, list(overrides))
         ffrf = {(r.kind, r.index): r for r in api.modes(scenario, model="ffrf")}
         ancf = {(r.kind, r.index): r for r in api.modes(_ancf(scenario), model="ancf")}
         for key, row in ffrf.items():
@@ -95,7 +96,7 @@ def table_one() -> list[dict[str, Any]]:
 def _ancf(scenario: Scenario) -> Scenario:
     """The ANCF twin of a scenario (Kelvin–Voigt: the ANCF model has no modal damping law;
     the linear frequencies do not depend on damping)."""
-    return api.select_model(with_overrides(scenario, {"damping.law": '"kelvin-voigt"'}), "ancf")
+    return api.select_model(with_overrides(scenario, {"damping.law": "kelvin-voigt"}), "ancf")
 
 
 def figure_7(result: RunResult) -> Figure:
@@ -142,15 +143,7 @@ def figure_8(results: dict[tuple[str, int], RunResult]) -> Figure:
 
 def figure_9(result: RunResult) -> Figure:
     """Fig. 9: the contactor's path projected on the X–Z plane, L = 100 m."""
-    fig = Figure(figsize=(6.5, 6))
-    ax = fig.add_subplot()
-    pos = result.contactor_position
-    ax.plot(pos[:, 0], pos[:, 2], lw=0.6)
-    ax.plot([0.0], [0.0], "k+", ms=12)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set(xlabel="X (m)", ylabel="Z (m)", title=f"Fig. 9: contactor X–Z, {_label(result)}")
-    ax.grid(True, alpha=0.3)
-    return fig
+    return contactor_xz(result, f"Fig. 9: contactor X–Z, {_label(result)}")
 
 
 def figure_10(result: RunResult) -> Figure:
@@ -308,7 +301,8 @@ def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
 
 
 def _write_findings(items: list[Finding], out: Path) -> None:
-    (out / "findings.json").write_text(json.dumps([asdict(f) for f in items], indent=1) + "\n")
+    document = json_ready([asdict(f) for f in items])
+    (out / "findings.json").write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
     lines = ["| finding | the paper | measured here | value | holds |", "|---|---|---|---|---|"]
     for f in items:
         value = f.value if isinstance(f.value, list) else [f.value]
@@ -360,6 +354,6 @@ def reproduce(
     _write_findings(findings(fig8, extra), out)
     written["findings"] = out / "findings.md"
     if table:
-        _write_table(table_one(), out)
+        _write_table(table_one(overrides), out)
         written["table1"] = out / "table1.md"
     return written

@@ -33,7 +33,7 @@ import numpy as np
 
 from settether.scenario import Scenario, scenario_from_dict
 
-__all__ = ["RunResult", "Recorder", "load_result", "software_versions", "STATUSES"]
+__all__ = ["RunResult", "Recorder", "json_ready", "load_result", "software_versions", "STATUSES"]
 
 #: how a run can end
 STATUSES = ("completed", "failed", "interrupted")
@@ -206,7 +206,7 @@ class RunResult:
             "t_reached": self.t_reached,
             "steps": self.steps,
             "wall_seconds": self.wall_seconds,
-            "statistics": _jsonable(self.statistics),
+            "statistics": json_ready(self.statistics),
             "versions": dict(self.versions),
             "units": {name: unit for name, (unit, _) in HISTORIES.items()},
         }
@@ -218,7 +218,7 @@ class RunResult:
         np.savez_compressed(tmp, metadata=np.array(json.dumps(metadata)), **arrays)
         tmp.replace(out / "results.npz")
         (out / "summary.json").write_text(
-            json.dumps(_jsonable(self.summary()), indent=2, allow_nan=True) + "\n"
+            json.dumps(json_ready(self.summary()), indent=2, allow_nan=False) + "\n"
         )
         with open(out / "contactor.csv", "w", newline="") as fh:
             _write_contactor_rows(fh, self.time, self.contactor_position, header=True)
@@ -255,15 +255,17 @@ def _write_contactor_rows(fh: IO[str], t: np.ndarray, xyz: np.ndarray, *, header
         writer.writerow([repr(float(ti)), repr(float(x)), repr(float(y)), repr(float(z))])
 
 
-def _jsonable(obj: Any) -> Any:
+def json_ready(obj: Any) -> Any:
+    """``obj`` with NumPy scalars and arrays as Python values and non-finite floats as None
+    (strict JSON has no NaN or infinity)."""
     if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple | np.ndarray):
+        return [json_ready(v) for v in obj]
     if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
     return obj
 
 

@@ -39,6 +39,7 @@ __all__ = [
     "Tether",
     "builtin_names",
     "load_scenario",
+    "parse_value",
     "with_overrides",
 ]
 
@@ -126,6 +127,8 @@ def _check_value(key: str, value: Any, meta: Mapping[str, Any]) -> Any:
         return tuple(float(v) for v in value)
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f"{key} = {value!r} is not a number; allowed: {allowed}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{key} = {value!r} is not finite; allowed: {allowed}")
     if meta["integer"]:
         if float(value) != int(value):
             raise ScenarioError(f"{key} = {value!r} is not an integer; allowed: {allowed}")
@@ -606,7 +609,10 @@ def load_scenario(name_or_path: str | Path = "quick") -> Scenario:
     elif path.suffix == ".toml" or path.exists():
         if not path.is_file():
             raise ScenarioError(f"scenario file {text_name!r} does not exist")
-        text = path.read_text()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise ScenarioError(f"scenario file {text_name!r} cannot be read: {error}") from error
         stem = path.stem
     else:
         raise ScenarioError(
@@ -618,7 +624,7 @@ def load_scenario(name_or_path: str | Path = "quick") -> Scenario:
     return scenario_from_dict(data)
 
 
-def _parse_value(text: str) -> Any:
+def parse_value(text: str) -> Any:
     """A ``--set`` value: TOML syntax (numbers, booleans, quoted strings, lists), else a bare
     string."""
     try:
@@ -627,9 +633,11 @@ def _parse_value(text: str) -> Any:
         return text
 
 
-def with_overrides(scenario: Scenario, assignments: Mapping[str, str] | list[str]) -> Scenario:
-    """Apply ``key=value`` overrides with dotted keys (``tether.length=100``,
-    ``spin.profile=linear``) and validate the result."""
+def with_overrides(scenario: Scenario, assignments: Mapping[str, Any] | list[str]) -> Scenario:
+    """Apply overrides with dotted keys and validate the result: ``key=value`` strings
+    (``tether.length=100``, ``spin.profile=linear``; values in TOML syntax, else bare strings),
+    or a mapping of keys to values (a string value is parsed the same way, any other value is
+    taken as it is: ``{"ffrf.substructures": 6}``)."""
     if not isinstance(assignments, Mapping):
         pairs: dict[str, str] = {}
         for item in assignments:
@@ -639,19 +647,13 @@ def with_overrides(scenario: Scenario, assignments: Mapping[str, str] | list[str
             pairs[key.strip()] = value.strip()
         assignments = pairs
     data = scenario.to_dict()
-    for key, text in assignments.items():
+    for key, value in assignments.items():
         node = data
         parts = key.split(".")
         for part in parts[:-1]:
             child = node.get(part)
-            if child is None and _is_section_path(parts[: parts.index(part) + 1]):
-                child = node.setdefault(part, {})
             if not isinstance(child, dict):
                 raise ScenarioError(f"override key {key!r}: {part!r} is not a section")
             node = child
-        node[parts[-1]] = _parse_value(text)
+        node[parts[-1]] = parse_value(value) if isinstance(value, str) else value
     return scenario_from_dict(data)
-
-
-def _is_section_path(parts: list[str]) -> bool:
-    return (len(parts) == 1 and parts[0] in _SECTIONS) or parts == ["tether", "material"]

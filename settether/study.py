@@ -1,9 +1,13 @@
 """Sweeps: many runs of either model, on local processes or a Dask cluster.
 
 A run is a pure function of its scenario, so a sweep is a list of scenarios and a map. Each
-run writes its own directory ``<out>/<name>-<hash>/`` (the hash is of the full scenario), so a
-sweep is resumable: a run whose ``summary.json`` says ``completed`` is not run again, and two
-sweeps that share a case share its directory. The same function runs on
+run writes its own directory ``<out>/<name>-<hash>/``, the hash of the scenario's physics and
+numerics (everything but its name and description), so a sweep is resumable: a case whose
+directory under ``<out>`` (whatever its name) holds a ``completed`` summary is not run again,
+two sweeps into one ``<out>`` share their common cases, and a case listed twice runs once.
+``<out>/sweep.json`` lists the summaries of the cases finished so far, rewritten as each one
+ends; Ctrl-C stops the sweep (the running cases end as ``interrupted``, with their results,
+the queued ones are cancelled) and raises :class:`KeyboardInterrupt`. The same function runs on
 :class:`concurrent.futures.ProcessPoolExecutor` (one laptop) and on a ``dask.distributed``
 client (a cluster: ``pip install 'settether[cluster]'``), which only has to reach the same
 file system.
@@ -24,74 +28,81 @@ import hashlib
 import itertools
 import json
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from settether.scenario import Scenario, ScenarioError, scenario_from_dict, with_overrides
+from settether.results import json_ready
+from settether.scenario import (
+    Scenario,
+    ScenarioError,
+    parse_value,
+    scenario_from_dict,
+    with_overrides,
+)
 
 __all__ = ["grid", "parse_grid", "run_directory", "run_one", "run_sweep", "scenario_hash"]
 
+#: the sweep's index of finished cases, in ``root``
+INDEX = "sweep.json"
+
 
 def scenario_hash(scenario: Scenario) -> str:
-    """A short stable hash of the full scenario (12 hex digits)."""
-    text = json.dumps(scenario.to_dict(), sort_keys=True, separators=(",", ":"))
+    """A short stable hash of the scenario's physics and numerics (12 hex digits): every field
+    but ``name`` and ``description``."""
+    fields = {k: v for k, v in scenario.to_dict().items() if k not in ("name", "description")}
+    text = json.dumps(fields, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
 def run_directory(root: str | Path, scenario: Scenario) -> Path:
-    """Where the run of ``scenario`` lives under a sweep's ``root``."""
-    return Path(root) / f"{scenario.name}-{scenario_hash(scenario)}"
+    """Where the run of ``scenario`` lives under a sweep's ``root``: the existing directory of
+    the same hash if there is one (another sweep's name for the same case), else
+    ``<root>/<name>-<hash>``."""
+    digest = scenario_hash(scenario)
+    existing = sorted(Path(root).glob(f"*-{digest}"))
+    return existing[0] if existing else Path(root) / f"{scenario.name}-{digest}"
 
 
 def grid(base: Scenario, axes: Mapping[str, Sequence[Any]]) -> list[Scenario]:
     """The Cartesian product of override values on ``base`` (dotted keys), validated.
 
-    Each case is named ``<base>__key=value__…`` after the values that vary.
+    Each case is named ``<base>__key=value__…`` after the values that vary; a case that equals
+    an earlier one (e.g. 0.1 and 1e-1) is left out.
     """
     keys = list(axes)
     for key in keys:
         if len(axes[key]) == 0:
             raise ScenarioError(f"sweep axis {key!r} has no values")
-    cases = []
+    cases, seen = [], set()
     for values in itertools.product(*(axes[k] for k in keys)):
-        assignments = {k: _toml_literal(v) for k, v in zip(keys, values, strict=True)}
         label = "__".join(f"{k}={v}" for k, v in zip(keys, values, strict=True))
-        case = with_overrides(base, assignments)
+        case = with_overrides(base, dict(zip(keys, values, strict=True)))
+        if scenario_hash(case) in seen:
+            continue
+        seen.add(scenario_hash(case))
         cases.append(case.replace(name=f"{base.name}__{label}" if label else base.name))
     return cases
 
 
 def parse_grid(items: Iterable[str]) -> dict[str, list[Any]]:
-    """``key=v1,v2,…`` strings (the command line's ``--grid``) as sweep axes."""
-    import tomllib
-
+    """``key=v1,v2,…`` strings (the command line's ``--grid``) as sweep axes (each value in
+    TOML syntax, else a bare string)."""
     axes: dict[str, list[Any]] = {}
     for item in items:
         key, sep, values = item.partition("=")
         if not sep or not key.strip() or not values.strip():
             raise ScenarioError(f"--grid {item!r} is not of the form key=value1,value2,...")
-        parsed = []
-        for text in values.split(","):
-            try:
-                parsed.append(tomllib.loads(f"v = {text.strip()}")["v"])
-            except tomllib.TOMLDecodeError:
-                parsed.append(text.strip())
-        axes[key.strip()] = parsed
+        axes[key.strip()] = [parse_value(text.strip()) for text in values.split(",")]
     return axes
-
-
-def _toml_literal(value: Any) -> str:
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value)
 
 
 def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) -> dict[str, Any]:
     """Run one case (a plain dict, so it pickles to any worker) unless its directory already
-    holds a completed run; return its summary with ``directory`` and ``skipped`` added."""
+    holds a completed run; return its summary with ``directory`` and ``skipped`` added.
+
+    A run ended by Ctrl-C keeps its results and raises :class:`KeyboardInterrupt`.
+    """
     from settether import api
 
     scenario = scenario_from_dict(scenario_dict)
@@ -102,6 +113,8 @@ def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) ->
         if summary.get("status") == "completed":
             return {**summary, "directory": str(directory), "skipped": True}
     result = api.run(scenario, out=directory, plots=plots)
+    if result.status == "interrupted":
+        raise KeyboardInterrupt(f"{scenario.name}: {result.message}")
     return {**result.summary(), "directory": str(directory), "skipped": False}
 
 
@@ -114,49 +127,47 @@ def run_sweep(
     plots: bool = False,
     on_done: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run every scenario; return their summaries in input order.
+    """Run every scenario; return their summaries in input order (module docstring).
 
     ``client``: a ``dask.distributed.Client`` (runs go to its workers); otherwise ``workers``
     local processes (1: in this process). ``on_done(summary)`` is called as each run ends.
     A run that fails still yields its summary (``status`` says how it ended).
     """
-    root = str(root)
-    Path(root).mkdir(parents=True, exist_ok=True)
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
     payloads = [s.to_dict() for s in scenarios]
+    rows: list[dict[str, Any] | None] = [None] * len(payloads)
+
+    def finish(i: int, summary: dict[str, Any]) -> None:
+        rows[i] = summary
+        done = [row for row in rows if row is not None]
+        (root / INDEX).write_text(json.dumps(json_ready({"cases": done}), indent=1) + "\n")
+        if on_done is not None:
+            on_done(summary)
+
     if client is not None:
-        from dask.distributed import as_completed
+        from dask.distributed import as_completed as dask_completed
 
-        futures = [client.submit(run_one, p, root, plots, pure=False) for p in payloads]
+        futures = [client.submit(run_one, p, str(root), plots, pure=False) for p in payloads]
         index = {f.key: i for i, f in enumerate(futures)}
-        rows: list[dict[str, Any] | None] = [None] * len(futures)
-        for future in as_completed(futures):
-            rows[index[future.key]] = _finish(future.result(), on_done)
-        return [r for r in rows if r is not None]
-    if workers <= 1:
-        return [_finish(run_one(p, root, plots), on_done) for p in payloads]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return _map_executor(pool, payloads, root, plots, on_done)
-
-
-def _map_executor(
-    pool: Executor,
-    payloads: list[dict[str, Any]],
-    root: str,
-    plots: bool,
-    on_done: Callable[[dict[str, Any]], None] | None,
-) -> list[dict[str, Any]]:
-    from concurrent.futures import as_completed
-
-    futures = {pool.submit(run_one, p, root, plots): i for i, p in enumerate(payloads)}
-    rows: list[dict[str, Any] | None] = [None] * len(futures)
-    for future in as_completed(futures):
-        rows[futures[future]] = _finish(future.result(), on_done)
-    return [r for r in rows if r is not None]
-
-
-def _finish(
-    summary: dict[str, Any], on_done: Callable[[dict[str, Any]], None] | None
-) -> dict[str, Any]:
-    if on_done is not None:
-        on_done(summary)
-    return summary
+        try:
+            for future in dask_completed(futures):
+                finish(index[future.key], future.result())
+        except BaseException:
+            client.cancel(futures)
+            raise
+    elif workers == 1:
+        for i, payload in enumerate(payloads):
+            finish(i, run_one(payload, str(root), plots))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(run_one, p, str(root), plots): i for i, p in enumerate(payloads)}
+            try:
+                for future in as_completed(futures):
+                    finish(futures[future], future.result())
+            except BaseException:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+    return [row for row in rows if row is not None]

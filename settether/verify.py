@@ -35,7 +35,6 @@ fails, however fine its resolution, because its discrepancy exceeds its own refi
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -256,9 +255,7 @@ FREQUENCY_ORDERS = {
 def _with(scenario: Scenario, **assignments: object) -> Scenario:
     """``scenario`` with dotted-key overrides (``ffrf__substructures=3`` for
     ``ffrf.substructures = 3``), validated."""
-    return with_overrides(
-        scenario, {k.replace("__", "."): json.dumps(v) for k, v in assignments.items()}
-    )
+    return with_overrides(scenario, {k.replace("__", "."): v for k, v in assignments.items()})
 
 
 def _resolved(scenario: Scenario, model: str, resolution: int) -> Scenario:
@@ -360,6 +357,8 @@ def _run(case: Scenario, progress: Callable[[str], None] | None) -> RunResult:
         size = case.ffrf.substructures if case.model == "ffrf" else case.ancf.elements
         progress(f"run {case.model} ({size}), dt = {case.solver.dt:g} s to {case.solver.t_end:g} s")
     result = api.run(case)
+    if result.status == "interrupted":
+        raise KeyboardInterrupt(f"{case.model} run {case.name!r}: {result.message}")
     if result.status != "completed":
         raise RuntimeError(f"{case.model} run {case.name!r} {result.status}: {result.message}")
     return result

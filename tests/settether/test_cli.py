@@ -159,7 +159,7 @@ def test_sweep_writes_an_index_and_resumes(tmp_path, capsys):
     [
         (["--grid", "spin.omega_final"], "key=value1,value2"),
         (["--grid", "spin.omega_final=0.1,-2"], "spin.omega_final"),
-        (["--grid", "spin.omega_final=0.1", "--workers", "0"], "--workers"),
+        (["--grid", "spin.omega_final=0.1", "--set", "ffrf.substructures=inf"], "not finite"),
     ],
 )
 def test_invalid_sweeps_exit_non_zero_naming_the_key(tmp_path, capsys, arguments, named):
@@ -168,3 +168,22 @@ def test_invalid_sweeps_exit_non_zero_naming_the_key(tmp_path, capsys, arguments
     err = capsys.readouterr().err
     assert "invalid scenario" in err and named in err
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("command", [["sweep", "--grid", "spin.omega_final=0.1"], ["reproduce"]])
+def test_bad_worker_counts_and_output_directories_are_usage_errors(tmp_path, capsys, command):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([*command, "--out", str(tmp_path / "s"), "--workers", "0"])
+    assert exit_info.value.code == cli.EXIT_USAGE
+    assert "--workers: must be an integer >= 1" in capsys.readouterr().err
+    a_file = tmp_path / "a-file"
+    a_file.write_text("")
+    assert cli.main([*command, "--out", str(a_file / "sub")]) == cli.EXIT_USAGE
+    assert "cannot be used as a directory" in capsys.readouterr().err
+
+
+def test_a_scenario_file_that_is_not_text_is_refused(tmp_path, capsys):
+    path = tmp_path / "binary.toml"
+    path.write_bytes(b"\xff\xfe[spin]\n")
+    assert cli.main(["modes", str(path)]) == cli.EXIT_USAGE
+    assert "cannot be read" in capsys.readouterr().err

@@ -70,3 +70,42 @@ def test_sweep_on_a_dask_cluster(tmp_path):
     local = study.run_one(cases[0].to_dict(), str(tmp_path / "local"))
     assert rows[0]["status"] == "completed"
     assert rows[0]["contactor_final"] == local["contactor_final"]
+
+
+def test_a_case_is_shared_between_sweeps_and_listed_once(tmp_path):
+    # 0.1 and 1e-1 are one case; the second sweep names it differently but finds its run
+    once = study.grid(_base(), {"spin.omega_final": [0.1, 1e-1]})
+    assert len(once) == 1
+    (first,) = study.run_sweep(once, tmp_path)
+    renamed = study.grid(_base(), {"spin.omega_final": [0.1], "ffrf.substructures": [1]})
+    (second,) = study.run_sweep(renamed, tmp_path)
+    assert second["skipped"] and second["directory"] == first["directory"]
+    assert study.scenario_hash(once[0]) == study.scenario_hash(renamed[0])
+
+
+def test_an_interrupted_sweep_keeps_what_it_finished_and_raises(tmp_path, monkeypatch):
+    """Ctrl-C in the second case: the first case's summary is in the index, the second case's
+    partial run is on disk as "interrupted", the third is never started."""
+    from settether import api
+
+    real_run = api.run
+    calls = []
+
+    def interrupted_second(scenario, **kwargs):
+        calls.append(scenario.name)
+
+        def progress(t, steps):
+            if len(calls) == 2 and steps == 3:
+                raise KeyboardInterrupt
+
+        return real_run(scenario, progress=progress, **kwargs)
+
+    monkeypatch.setattr(api, "run", interrupted_second)
+    cases = study.grid(_base(), {"spin.omega_final": [0.05, 0.1, 0.15]})
+    with pytest.raises(KeyboardInterrupt):
+        study.run_sweep(cases, tmp_path)
+    assert len(calls) == 2
+    index = json.loads((tmp_path / study.INDEX).read_text())["cases"]
+    assert [row["status"] for row in index] == ["completed"]
+    partial = study.run_directory(tmp_path, cases[1]) / "summary.json"
+    assert json.loads(partial.read_text())["status"] == "interrupted"
