@@ -28,7 +28,7 @@ import hashlib
 import itertools
 import json
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -162,12 +162,16 @@ def run_sweep(
         for i, payload in enumerate(payloads):
             finish(i, run_one(payload, str(root), plots))
     else:
+        # at most ``workers`` cases in flight, so that after Ctrl-C no queued case starts
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_one, p, str(root), plots): i for i, p in enumerate(payloads)}
-            try:
-                for future in as_completed(futures):
-                    finish(futures[future], future.result())
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+            queue = iter(enumerate(payloads))
+            running: dict[Future, int] = {}
+            for i, payload in itertools.islice(queue, workers):
+                running[pool.submit(run_one, payload, str(root), plots)] = i
+            while running:
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    finish(running.pop(future), future.result())
+                    for i, payload in itertools.islice(queue, 1):
+                        running[pool.submit(run_one, payload, str(root), plots)] = i
     return [row for row in rows if row is not None]
