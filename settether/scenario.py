@@ -448,7 +448,8 @@ class Solver(_Validated):
     t_end: float = _param(100.0, "s", gt=0)
     #: time step Δt, s
     dt: float = _param(0.05, "s", gt=0)
-    #: augmented-Lagrangian penalty factor α (FFRF), in units of the system's mass
+    #: augmented-Lagrangian penalty factor of the FFRF model, 1/s²: α = penalty × the largest
+    #: diagonal entry of M(q⁰) (kg), so α is in N/m on the position-level constraints
     penalty: float = _param(1e8, "", gt=0)
     #: Newton tolerance on the position correction (relative to the coordinate scale L);
     #: small enough that the accumulated Newton error stays below the Δt² truncation error

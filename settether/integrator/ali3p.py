@@ -334,7 +334,10 @@ def integrate(
         the histories hold every recorded step up to the last one completed.
     """
     if n_steps < 0 or observe_every < 1 or record_every < 0:
-        raise ValueError("n_steps, record_every must be >= 0 and observe_every >= 1")
+        raise ValueError(
+            f"n_steps = {n_steps} and record_every = {record_every} must be >= 0, "
+            f"observe_every = {observe_every} >= 1"
+        )
     n_rows = (n_steps // record_every if record_every else 0) + 2
     t_hist = np.empty(n_rows)
     q_hist = np.empty((n_rows, initial.q.size))

@@ -11,7 +11,7 @@ The one place where scenario fields become model settings (MODEL.md §2–5):
   per substructure (at least :data:`MIN_QUADRATURE_STATIONS`), the snapshots keep every k-th and
   the arc's modal projection integrates over all of them (:mod:`settether.model.initial`);
 - the ALi3-P options: α = penalty × the largest diagonal entry of M(q⁰) (the penalty is given
-  in units of the system's mass), tolerances relative to the coordinate scale L.
+  in 1/s², α in N/m), tolerances relative to the coordinate scale L.
 """
 
 from __future__ import annotations
@@ -70,7 +70,9 @@ def analytic_frequencies(scenario: Scenario, kind: str, count: int) -> np.ndarra
         )
         return analytic.axial_frequencies(bar, tip, count)
     if kind != "torsion":
-        raise ValueError(f"unknown mode kind {kind!r}")
+        raise ValueError(
+            f"unknown mode kind {kind!r}; allowed: bending-x, bending-z, torsion, axial"
+        )
     shaft = analytic.UniformBar(
         length=length,
         stiffness=material.GJ,

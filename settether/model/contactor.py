@@ -23,7 +23,7 @@ def _centre(contactor: Contactor) -> np.ndarray:
 
 
 def mass_matrix(contactor: Contactor) -> np.ndarray:
-    """M_disk (12, 12) on p_n = [r, u, v, w], kg and kg·m (MODEL.md §4)."""
+    """M_disk (12, 12) on p_n = [r, u, v, w], kg, kg·m and kg·m² (MODEL.md §4)."""
     m = contactor.mass
     c = _centre(contactor)
     J = np.diag(contactor.second_moments) + m * np.outer(c, c)

@@ -126,7 +126,7 @@ def run(
 
 def _message(result) -> str:
     if result.status == "failed":
-        return f"Newton failed: {result.failure}"
+        return f"the run stopped: {result.failure}"
     if result.status == "interrupted":
         t = result.final.t
         return f"interrupted at t = {t:.9g} s after {result.stats.steps} steps"
