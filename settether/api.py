@@ -31,6 +31,7 @@ __all__ = [
     "ModeRow",
     "analytic_frequencies",
     "builtin_names",
+    "for_modes",
     "load",
     "load_result",
     "modes",
@@ -51,6 +52,18 @@ def load(
     scenario = load_scenario(name_or_path)
     overrides = overrides if isinstance(overrides, Mapping) else list(overrides)
     return with_overrides(scenario, overrides) if overrides else scenario
+
+
+def for_modes(scenario: Scenario, model: str | None = None) -> Scenario:
+    """``scenario`` set up for the linear modal analysis of ``model`` (default: its own).
+
+    Damping does not enter the natural frequencies (the linearisation is undamped), so a damping
+    law the model does not have (the ANCF reference has no ``modal`` law) becomes ``none``.
+    """
+    model = model or scenario.model
+    if model == "ancf" and scenario.damping.law == "modal":
+        scenario = with_overrides(scenario, {"damping.law": "none"})
+    return select_model(scenario, model)
 
 
 def select_model(scenario: Scenario, model: str | None) -> Scenario:
@@ -108,7 +121,7 @@ class ModeRow:
 def modes(scenario: Scenario, *, model: str | None = None) -> list[ModeRow]:
     """The model's lowest linear natural frequencies (:data:`MODES_PER_KIND` of each kind, or
     as many as the discretisation has) beside the analytic values."""
-    scenario = select_model(scenario, model)
+    scenario = for_modes(scenario, model)
     if scenario.model == "ffrf":
         from settether.model.linear import natural_modes
 
@@ -132,7 +145,7 @@ def modes(scenario: Scenario, *, model: str | None = None) -> list[ModeRow]:
 
 def modes_document(scenario: Scenario, *, model: str | None = None) -> dict[str, Any]:
     """The ``settether modes --json`` object: {"scenario", "model", "modes": [...]}."""
-    scenario = select_model(scenario, model)
+    scenario = for_modes(scenario, model)
     return {
         "scenario": scenario.name,
         "model": scenario.model,

@@ -187,7 +187,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _modes(args: argparse.Namespace) -> int:
-    scenario = _scenario(args)
+    scenario = api.for_modes(api.load(args.scenario, args.overrides), args.model)
     if args.json:
         print(json.dumps(api.modes_document(scenario), indent=2))
         return EXIT_OK

@@ -39,7 +39,6 @@ from matplotlib.figure import Figure
 from settether import api, study
 from settether.plots import contactor_xz, tether_snapshots
 from settether.results import RunResult, json_ready, load_result
-from settether.scenario import Scenario, with_overrides
 
 __all__ = [
     "FIGURE_8_CASES",
@@ -75,7 +74,7 @@ def table_one(overrides: Sequence[str] = ()) -> list[dict[str, Any]]:
     for length, name in TABLE_ONE_SCENARIOS.items():
         scenario = api.load(name, list(overrides))
         ffrf = {(r.kind, r.index): r for r in api.modes(scenario, model="ffrf")}
-        ancf = {(r.kind, r.index): r for r in api.modes(_ancf(scenario), model="ancf")}
+        ancf = {(r.kind, r.index): r for r in api.modes(scenario, model="ancf")}
         for key, row in ffrf.items():
             other = ancf.get(key)
             rows.append(
@@ -91,12 +90,6 @@ def table_one(overrides: Sequence[str] = ()) -> list[dict[str, Any]]:
                 }
             )
     return rows
-
-
-def _ancf(scenario: Scenario) -> Scenario:
-    """The ANCF twin of a scenario (Kelvin–Voigt: the ANCF model has no modal damping law;
-    the linear frequencies do not depend on damping)."""
-    return api.select_model(with_overrides(scenario, {"damping.law": "kelvin-voigt"}), "ancf")
 
 
 def figure_7(result: RunResult) -> Figure:

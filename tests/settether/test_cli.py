@@ -187,3 +187,13 @@ def test_a_scenario_file_that_is_not_text_is_refused(tmp_path, capsys):
     path.write_bytes(b"\xff\xfe[spin]\n")
     assert cli.main(["modes", str(path)]) == cli.EXIT_USAGE
     assert "cannot be read" in capsys.readouterr().err
+
+
+def test_ancf_modes_of_a_modal_damping_scenario(capsys):
+    """The natural frequencies are undamped: `settether modes SCENARIO --model ancf` works on
+    a scenario whose damping law (modal) the ANCF model does not have."""
+    assert cli.main(["modes", "quick", "--model", "ancf", "--json"]) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["model"] == "ancf"
+    first = next(m for m in document["modes"] if m["kind"] == "bending-x" and m["index"] == 1)
+    assert first["omega"] == pytest.approx(first["omega_analytic"], rel=1e-5)
