@@ -59,6 +59,12 @@ KERNEL_NAMES = (
 
 DampingLaw = Literal["modal", "kelvin-voigt", "none"]
 
+#: Gauss–Legendre points per substructure of the run-time integrals over y (the initial arc's
+#: modal projection, settether.model.initial): exact for polynomials of degree 47; the modes'
+#: hyperbolic and trigonometric parts (β l ≲ 11 for the second clamped mode) and the arc's
+#: cos κy, sin κy are resolved to round-off
+QUADRATURE_POINTS = 24
+
 
 @dataclass(frozen=True, kw_only=True)
 class KernelConfig:
@@ -126,6 +132,11 @@ class KernelData:
     load_integral: np.ndarray
     #: ∫₀ˡ ȳ dy, (3,), m²
     frame_load_integral: np.ndarray
+    #: Gauss–Legendre points y_g (:data:`QUADRATURE_POINTS`) and weights on [0, l], m and m
+    quadrature_y: np.ndarray
+    quadrature_weights: np.ndarray
+    #: modes at the quadrature points, (QUADRATURE_POINTS, 3, n_a)
+    quadrature_shapes: np.ndarray
     #: modes at the plot stations, (n_plot, 3, n_a)
     plot_shapes: np.ndarray
     #: plot stations y_k, (n_plot,), m
@@ -313,6 +324,8 @@ def kernel_data(config: KernelConfig) -> KernelData:
     basis: ModalBasis = modal_basis(config.props, config.modes, config.n_fe)
     length = float(config.props.length)
     plot_s = np.linspace(0.0, 1.0, config.n_plot)
+    gauss_s, gauss_w = np.polynomial.legendre.leggauss(QUADRATURE_POINTS)
+    gauss_s, gauss_w = 0.5 * (gauss_s + 1.0), 0.5 * gauss_w
     if config.damping_law == "modal":
         damping = basis.damping_matrix(
             "modal", ratio=config.damping_value, rotary_inertia=config.rotary_inertia
@@ -333,6 +346,9 @@ def kernel_data(config: KernelConfig) -> KernelData:
         twist_gram=np.asarray(basis.twist_gram, dtype=float),
         load_integral=np.asarray(basis.load_integral, dtype=float),
         frame_load_integral=np.asarray(basis.frame_load_integral, dtype=float),
+        quadrature_y=gauss_s * length,
+        quadrature_weights=gauss_w * length,
+        quadrature_shapes=np.asarray(basis.shapes_at(gauss_s), dtype=float),
         plot_shapes=np.asarray(basis.shapes_at(plot_s), dtype=float),
         plot_y=plot_s * length,
     )

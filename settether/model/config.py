@@ -7,16 +7,13 @@ The one place where scenario fields become model settings (MODEL.md §2–5):
 - the damping law: ``modal`` with the ratio ξ; ``kelvin-voigt`` with β =
   ``damping.kelvin_voigt_time``, or 2ξ/ω₁ with ω₁ the lowest analytic bending frequency of the
   clamped tether with the contactor (:mod:`settether.analytic`); ``none``;
-- the centreline stations: the kernels evaluate (stations − 1)·k + 1 equally spaced stations
-  per substructure (at least :data:`MIN_QUADRATURE_STATIONS`), the snapshots keep every k-th and
-  the arc's modal projection integrates over all of them (:mod:`settether.model.initial`);
+- the centreline stations: the kernels evaluate ``output.stations`` equally spaced stations per
+  substructure for the snapshots;
 - the ALi3-P options: α = penalty × the largest diagonal entry of M(q⁰) (the penalty is given
   in 1/s², α in N/m), tolerances relative to the coordinate scale L.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -27,23 +24,13 @@ from settether.integrator import Ali3pOptions
 from settether.scenario import Scenario
 
 __all__ = [
-    "MIN_QUADRATURE_STATIONS",
     "analytic_frequencies",
     "first_bending_frequency",
     "damping_setting",
     "integrator_options",
     "kernel_config",
     "load_model_kernels",
-    "station_stride",
 ]
-
-#: fewest centreline stations per substructure the kernels evaluate (Simpson's rule of ξ⁰)
-MIN_QUADRATURE_STATIONS = 33
-
-
-def station_stride(stations: int) -> int:
-    """k: the kernels evaluate (stations − 1)·k + 1 stations, the snapshots every k-th."""
-    return math.ceil((MIN_QUADRATURE_STATIONS - 1) / (stations - 1))
 
 
 def analytic_frequencies(scenario: Scenario, kind: str, count: int) -> np.ndarray:
@@ -129,7 +116,7 @@ def kernel_config(scenario: Scenario):
         rotary_inertia=ffrf.rotary_inertia,
         damping_law=law,
         damping_value=value,
-        n_plot=(stations - 1) * station_stride(stations) + 1,
+        n_plot=stations,
     )
 
 

@@ -18,8 +18,9 @@ the same amplitudes a⁰:
 - dynamic ξ⁰ = the stiffness projection of u_f onto the dynamic modes, K_dd ξ⁰ = ∫ S_dᵀ g dy,
   where g is the arc's load in the energy's integration by parts (the dynamic modes vanish with
   their slopes, or their values, at both ends): g = [−EI κ³ cos κy, EA κ sin κy, 0]
-  (frame components; EI = EI_x for the plane u, EI_z for the plane w); the integral is Simpson's
-  rule over the kernels' centreline stations.
+  (frame components; EI = EI_x for the plane u, EI_z for the plane w); the integral is the
+  kernels' fixed Gauss–Legendre rule (:data:`derivation.kernels.QUADRATURE_POINTS`), so the
+  start does not depend on the output settings.
 
 Kinds (:class:`~settether.scenario.InitialDeviation`): ``curvature`` (default): stress-free arc,
 q⁰ on it, elastic reference a_ref = a⁰ (no initial stress); ``deflection``: straight
@@ -34,7 +35,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import simpson
 
 from settether.model.layout import Layout, amplitude_groups
 from settether.scenario import Scenario
@@ -117,8 +117,9 @@ def static_measures(kernels, layout: Layout, sections: np.ndarray) -> np.ndarray
 
 def arc_modal_amplitudes(
     *,
-    plot_y: np.ndarray,
-    plot_shapes: np.ndarray,
+    quadrature_y: np.ndarray,
+    quadrature_weights: np.ndarray,
+    quadrature_shapes: np.ndarray,
     stiffness: np.ndarray,
     curvature: float,
     plane: str,
@@ -126,13 +127,13 @@ def arc_modal_amplitudes(
     axial_stiffness: float,
 ) -> np.ndarray:
     """ξ⁰, (n_a − 6,): the stiffness projection of the arc's local shape onto the dynamic modes
-    (module docstring), with S at the stations ``plot_y`` (m), ``plot_shapes`` (k, 3, n_a) and
-    the modal stiffness K (n_a, n_a)."""
-    kappa = curvature
-    g = np.zeros((plot_y.size, 3))
-    g[:, 0 if plane == "u" else 2] = -bending_stiffness * kappa**3 * np.cos(kappa * plot_y)
-    g[:, 1] = axial_stiffness * kappa * np.sin(kappa * plot_y)
-    work = simpson(np.einsum("kja,kj->ka", plot_shapes[:, :, 6:], g), x=plot_y, axis=0)
+    (module docstring), integrated by the quadrature rule y_g, w_g (m, m) with S at its
+    points, ``quadrature_shapes`` (g, 3, n_a), and the modal stiffness K (n_a, n_a)."""
+    kappa, y = curvature, quadrature_y
+    g = np.zeros((y.size, 3))
+    g[:, 0 if plane == "u" else 2] = -bending_stiffness * kappa**3 * np.cos(kappa * y)
+    g[:, 1] = axial_stiffness * kappa * np.sin(kappa * y)
+    work = np.einsum("g,gja,gj->a", quadrature_weights, quadrature_shapes[:, :, 6:], g)
     return np.linalg.solve(stiffness[6:, 6:], work)
 
 
@@ -149,8 +150,9 @@ def initial_configuration(scenario: Scenario, layout: Layout, kernels) -> Initia
     if kappa != 0.0:
         data = kernels.data
         xi = arc_modal_amplitudes(
-            plot_y=data.plot_y,
-            plot_shapes=data.plot_shapes,
+            quadrature_y=data.quadrature_y,
+            quadrature_weights=data.quadrature_weights,
+            quadrature_shapes=data.quadrature_shapes,
             stiffness=data.stiffness,
             plane=deviation.plane,
             bending_stiffness=material.EI_x if deviation.plane == "u" else material.EI_z,

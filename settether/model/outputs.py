@@ -39,8 +39,6 @@ class OutputTracker:
         step of it.
     dt
         The time step, s (for the snapshot window).
-    station_stride
-        Keep every this-th centreline station of the kernels in the snapshots.
     """
 
     def __init__(
@@ -51,13 +49,11 @@ class OutputTracker:
         every: int,
         snapshot_times: tuple[float, ...],
         dt: float,
-        station_stride: int,
     ) -> None:
         self.system = system
         self.recorder = recorder
         self.every = every
         self.dt = dt
-        self.stride = station_stride
         self._pending = sorted(snapshot_times)
         self.dissipated = 0.0
         self.drive_work = 0.0
@@ -132,5 +128,5 @@ class OutputTracker:
 
     def snapshot_points(self, q: np.ndarray) -> np.ndarray:
         """The centreline, root to tip, (n·(stations − 1) + 1, 3), global, m."""
-        points = self.system.centreline(q)[:, :: self.stride]
+        points = self.system.centreline(q)
         return np.vstack([points[0], points[1:, 1:].reshape(-1, 3)])

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from settether.integrator import ConvergenceError, consistent_initial_state, integrate
-from settether.model.config import integrator_options, load_model_kernels, station_stride
+from settether.model.config import integrator_options, load_model_kernels
 from settether.model.initial import initial_configuration
 from settether.model.layout import Layout
 from settether.model.outputs import OutputTracker
@@ -74,7 +74,6 @@ def run(
         every=scenario.output.every,
         snapshot_times=scenario.output.snapshot_times,
         dt=scenario.solver.dt,
-        station_stride=station_stride(scenario.output.stations),
     )
     statistics = {
         "n_coordinates": system.n_coordinates,

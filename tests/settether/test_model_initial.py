@@ -48,13 +48,24 @@ def test_stress_free_amplitudes_use_the_constraint_measures():
     axial = 6 + counts.bending_u + counts.bending_w
     phi_d = lambda y: np.pi / l * np.cos(np.pi * y / l)  # noqa: E731
     work = quad(lambda y: phi_d(y) * (np.cos(kappa * y) - 1.0), 0.0, l, epsabs=1e-15)[0]
-    # (Simpson on the kernels' 36 stations: ≈ 3e-6 relative, i.e. nanometres)
-    assert a[axial, 0] == pytest.approx(work / quad(lambda y: phi_d(y) ** 2, 0, l)[0], rel=1e-5)
+    # (the kernels' 24-point Gauss–Legendre rule resolves it to round-off)
+    assert a[axial, 0] == pytest.approx(work / quad(lambda y: phi_d(y) ** 2, 0, l)[0], rel=1e-10)
     assert np.max(np.abs(a[6:axial])) < 1e-5  # a uniform arc barely excites the bending modes
     assert system.strain_energy(q0) == 0.0
     assert np.max(np.abs(system.constraints(q0, 0.0))) < 1e-15
     zero = np.zeros_like(q0)
     np.testing.assert_allclose(system.force_terms(q0, zero, 0.0)["elastic"], 0.0, atol=1e-12)
+
+
+def test_the_start_does_not_depend_on_the_output_stations():
+    """The arc's modal projection uses the kernels' quadrature, not the snapshot stations."""
+    starts = [
+        build_system(api.load("quick", ["ffrf.substructures=2", f"output.stations={k}"]))
+        for k in (2, 50)
+    ]
+    (coarse, q_coarse), (fine, q_fine) = starts
+    np.testing.assert_array_equal(coarse.a_ref, fine.a_ref)
+    np.testing.assert_array_equal(q_coarse, q_fine)
 
 
 def test_chained_sections_reproduce_their_amplitudes():
