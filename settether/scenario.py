@@ -454,7 +454,8 @@ class Solver(_Validated):
     #: Newton tolerance on the position correction (relative to the coordinate scale L);
     #: small enough that the accumulated Newton error stays below the Δt² truncation error
     #: of a Δt-refinement study (at 1e-9 it swamped the Δt = 0.0125 s runs of a 40 s
-    #: spin-up; at 1e-11 the observed order is 2.02, for 1.5 % more iterations)
+    #: spin-up; at 1e-11 the observed order is 2.02; set30-super-n6 takes 2.04 Newton
+    #: iterations per step instead of 2.03)
     tolerance: float = _param(1e-11, "", gt=0, lt=1)
     #: Newton iteration limit per step
     max_iterations: int = _param(30, "", ge=1, le=1000, integer=True)
