@@ -34,32 +34,6 @@ class AncfOptions:
     quadrature: Quadrature = field(default_factory=Quadrature)
 
 
-def first_bending_frequency(scenario: Scenario) -> float:
-    """ω₁, rad/s: the lower first analytic bending frequency of the two planes of the clamped
-    tether with the contactor (settether.analytic)."""
-    mat, disk = scenario.tether.material, scenario.contactor
-    tip = analytic.TipBody(
-        mass=disk.mass,
-        offset=disk.centre_offset,
-        transverse_inertia=disk.transverse_inertia,
-        polar_inertia=disk.polar_inertia,
-    )
-    return min(
-        float(
-            analytic.bending_frequencies(
-                analytic.UniformBeam(
-                    length=scenario.tether.length,
-                    bending_stiffness=EI,
-                    mass_per_length=mat.mass_per_length,
-                ),
-                tip,
-                1,
-            )[0]
-        )
-        for EI in (mat.EI_x, mat.EI_z)
-    )
-
-
 def kelvin_voigt_time(scenario: Scenario) -> float:
     """β of C = βK, s: ``damping.kelvin_voigt_time`` or 2ξ/ω₁ (MODEL.md §3); 0 for 'none'.
 
@@ -77,7 +51,7 @@ def kelvin_voigt_time(scenario: Scenario) -> float:
         )
     if damping.kelvin_voigt_time is not None:
         return damping.kelvin_voigt_time
-    return 2.0 * damping.ratio / first_bending_frequency(scenario)
+    return 2.0 * damping.ratio / analytic.first_bending_frequency(scenario)
 
 
 def build_beam(

@@ -16,9 +16,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
+
+if TYPE_CHECKING:
+    from settether.scenario import Scenario
 
 #: grid step in β for bracketing the roots of the bending determinant, before the heavy-tip
 #: scaling of :func:`bending_frequencies` (well-separated roots are ≳ π/2 apart)
@@ -191,3 +195,46 @@ def torsion_frequencies(shaft: UniformBar, tip: TipBody, n: int) -> np.ndarray:
     """First n torsion frequencies (k = GJ, ρ = ρJ, tip polar inertia J_p), rad/s:
     β tan β = ρJ L/J_p."""
     return _bar_frequencies(shaft, tip.polar_inertia, n)
+
+
+def tether_frequencies(scenario: Scenario, kind: str, count: int) -> np.ndarray:
+    """The first ``count`` analytic natural frequencies of ``kind`` ("bending-x", "bending-z",
+    "torsion", "axial") of the clamped tether carrying the contactor (its mass, offset and
+    rotary inertia), rad/s: the closed forms of this module on the scenario's data."""
+    material, disk, length = scenario.tether.material, scenario.contactor, scenario.tether.length
+    tip = TipBody(
+        mass=disk.mass,
+        offset=disk.centre_offset,
+        transverse_inertia=disk.transverse_inertia,
+        polar_inertia=disk.polar_inertia,
+    )
+    if kind in ("bending-x", "bending-z"):
+        beam = UniformBeam(
+            length=length,
+            bending_stiffness=material.EI_x if kind == "bending-x" else material.EI_z,
+            mass_per_length=material.mass_per_length,
+        )
+        return bending_frequencies(beam, tip, count)
+    if kind == "axial":
+        bar = UniformBar(
+            length=length, stiffness=material.EA, inertia_per_length=material.mass_per_length
+        )
+        return axial_frequencies(bar, tip, count)
+    if kind != "torsion":
+        raise ValueError(
+            f"unknown mode kind {kind!r}; allowed: bending-x, bending-z, torsion, axial"
+        )
+    shaft = UniformBar(
+        length=length,
+        stiffness=material.GJ,
+        inertia_per_length=material.rotary_inertia_per_length,
+    )
+    return torsion_frequencies(shaft, tip, count)
+
+
+def first_bending_frequency(scenario: Scenario) -> float:
+    """ω₁: the lowest analytic bending frequency of the clamped tether with the contactor
+    (either principal plane), rad/s."""
+    return min(
+        float(tether_frequencies(scenario, kind, 1)[0]) for kind in ("bending-x", "bending-z")
+    )

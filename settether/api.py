@@ -22,14 +22,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from settether.model.config import analytic_frequencies
+from settether.analytic import tether_frequencies
 from settether.plots import save_plots
 from settether.results import RunResult, load_result
 from settether.scenario import Scenario, builtin_names, load_scenario, with_overrides
 
 __all__ = [
     "ModeRow",
-    "analytic_frequencies",
     "builtin_names",
     "for_modes",
     "load",
@@ -135,7 +134,7 @@ def modes(scenario: Scenario, *, model: str | None = None) -> list[ModeRow]:
     rows = []
     for kind, count in MODES_PER_KIND.items():
         mine = sorted((index, omega) for k, index, omega in found if k == kind)[:count]
-        exact = analytic_frequencies(scenario, kind, len(mine)) if mine else []
+        exact = tether_frequencies(scenario, kind, len(mine)) if mine else []
         rows.extend(
             ModeRow(kind=kind, index=index, omega=omega, omega_analytic=float(w))
             for (index, omega), w in zip(mine, exact, strict=True)

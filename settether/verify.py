@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from settether import api
+from settether import analytic, api
 from settether.results import RunResult
 from settether.scenario import Scenario, with_overrides
 
@@ -292,7 +292,7 @@ def frequency_checks(
     checks: list[Check] = []
     notes: list[str] = []
     for kind, count in api.MODES_PER_KIND.items():
-        exact = api.analytic_frequencies(exact_case, kind, count)
+        exact = analytic.tether_frequencies(exact_case, kind, count)
         for index, w_exact in enumerate(exact, start=1):
             key = (kind, index)
             tolerances = {}

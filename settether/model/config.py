@@ -24,56 +24,11 @@ from settether.integrator import Ali3pOptions
 from settether.scenario import Scenario
 
 __all__ = [
-    "analytic_frequencies",
-    "first_bending_frequency",
     "damping_setting",
     "integrator_options",
     "kernel_config",
     "load_model_kernels",
 ]
-
-
-def analytic_frequencies(scenario: Scenario, kind: str, count: int) -> np.ndarray:
-    """The first ``count`` analytic natural frequencies of ``kind`` ("bending-x", "bending-z",
-    "torsion", "axial") of the clamped tether carrying the contactor (its mass, offset and
-    rotary inertia), rad/s (:mod:`settether.analytic`)."""
-    material, disk, length = scenario.tether.material, scenario.contactor, scenario.tether.length
-    tip = analytic.TipBody(
-        mass=disk.mass,
-        offset=disk.centre_offset,
-        transverse_inertia=disk.transverse_inertia,
-        polar_inertia=disk.polar_inertia,
-    )
-    if kind in ("bending-x", "bending-z"):
-        beam = analytic.UniformBeam(
-            length=length,
-            bending_stiffness=material.EI_x if kind == "bending-x" else material.EI_z,
-            mass_per_length=material.mass_per_length,
-        )
-        return analytic.bending_frequencies(beam, tip, count)
-    if kind == "axial":
-        bar = analytic.UniformBar(
-            length=length, stiffness=material.EA, inertia_per_length=material.mass_per_length
-        )
-        return analytic.axial_frequencies(bar, tip, count)
-    if kind != "torsion":
-        raise ValueError(
-            f"unknown mode kind {kind!r}; allowed: bending-x, bending-z, torsion, axial"
-        )
-    shaft = analytic.UniformBar(
-        length=length,
-        stiffness=material.GJ,
-        inertia_per_length=material.rotary_inertia_per_length,
-    )
-    return analytic.torsion_frequencies(shaft, tip, count)
-
-
-def first_bending_frequency(scenario: Scenario) -> float:
-    """ω₁: the lowest analytic bending frequency of the clamped tether with the contactor
-    (either principal plane), rad/s."""
-    return min(
-        float(analytic_frequencies(scenario, kind, 1)[0]) for kind in ("bending-x", "bending-z")
-    )
 
 
 def damping_setting(scenario: Scenario) -> tuple[str, float]:
@@ -84,7 +39,7 @@ def damping_setting(scenario: Scenario) -> tuple[str, float]:
     if damping.law == "kelvin-voigt":
         if damping.kelvin_voigt_time is not None:
             return "kelvin-voigt", damping.kelvin_voigt_time
-        return "kelvin-voigt", 2.0 * damping.ratio / first_bending_frequency(scenario)
+        return "kelvin-voigt", 2.0 * damping.ratio / analytic.first_bending_frequency(scenario)
     return "none", 0.0
 
 

@@ -16,36 +16,7 @@ COUNTS = {"bending-x": 6, "bending-z": 6, "torsion": 2, "axial": 2}
 
 
 def _analytic(scenario) -> dict[str, np.ndarray]:
-    mat, disk, L = scenario.tether.material, scenario.contactor, scenario.tether.length
-    tip = analytic.TipBody(
-        mass=disk.mass,
-        offset=disk.centre_offset,
-        transverse_inertia=disk.transverse_inertia,
-        polar_inertia=disk.polar_inertia,
-    )
-
-    def beam(EI: float) -> analytic.UniformBeam:
-        return analytic.UniformBeam(
-            length=L, bending_stiffness=EI, mass_per_length=mat.mass_per_length
-        )
-
-    n = COUNTS
-    return {
-        "bending-x": analytic.bending_frequencies(beam(mat.EI_x), tip, n["bending-x"]),
-        "bending-z": analytic.bending_frequencies(beam(mat.EI_z), tip, n["bending-z"]),
-        "torsion": analytic.torsion_frequencies(
-            analytic.UniformBar(
-                length=L, stiffness=mat.GJ, inertia_per_length=mat.rotary_inertia_per_length
-            ),
-            tip,
-            n["torsion"],
-        ),
-        "axial": analytic.axial_frequencies(
-            analytic.UniformBar(length=L, stiffness=mat.EA, inertia_per_length=mat.mass_per_length),
-            tip,
-            n["axial"],
-        ),
-    }
+    return {kind: analytic.tether_frequencies(scenario, kind, n) for kind, n in COUNTS.items()}
 
 
 def _errors(elements: int) -> dict[str, np.ndarray]:

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from settether import api
-from settether.model.config import analytic_frequencies, damping_setting
+from settether.analytic import tether_frequencies
+from settether.model.config import damping_setting
 from settether.model.run import run
 
 #: the bent tether released at rest; a light contactor (0.1 kg) so that a quarter period of the
@@ -59,7 +60,7 @@ def test_kelvin_voigt_time_defaults_to_the_first_bending_frequency():
     """β = 2ξ/ω₁ with ω₁ the lowest analytic bending frequency (the EI_z plane)."""
     scenario = api.load("quick", ["damping.law='kelvin-voigt'"])
     law, beta = damping_setting(scenario)
-    omega_1 = analytic_frequencies(scenario, "bending-z", 1)[0]
+    omega_1 = tether_frequencies(scenario, "bending-z", 1)[0]
     assert law == "kelvin-voigt" and beta == pytest.approx(2 * 0.05 / omega_1, rel=1e-14)
     explicit = api.load("quick", ["damping.law='kelvin-voigt'", "damping.kelvin_voigt_time=0.3"])
     assert damping_setting(explicit) == ("kelvin-voigt", 0.3)

@@ -6,6 +6,7 @@ import json
 import numpy as np
 
 from settether import api, cli, reproduce
+from settether.analytic import tether_frequencies
 from settether.results import Recorder
 
 
@@ -38,7 +39,7 @@ def test_table_one_rows_are_the_analytic_values_beside_both_models():
         for kind, count in api.MODES_PER_KIND.items():
             mine = [r for r in rows if r["length"] == length and r["kind"] == kind]
             assert [r["index"] for r in mine] == list(range(1, count + 1))
-            exact = api.analytic_frequencies(scenario, kind, count)
+            exact = tether_frequencies(scenario, kind, count)
             np.testing.assert_allclose([r["analytic"] for r in mine], exact, rtol=1e-15)
             for r in mine:
                 # the second-order FFRF error at the paper's n (measured: ≤ 0.6 %) and the
