@@ -1,0 +1,409 @@
+"""Linear stability of the ANCF tether spinning at a constant rate (MODEL.md §8, issue 8).
+
+Co-rotating frame. Every coordinate block of the ANCF tether is a global 3-vector (r, r′, d_u,
+d_w of each node, the tip's d_v; :mod:`reference.tether`), so the frame turning at the constant
+rate Ω about the spin axis Y is one rotation R(Ωt) applied to every block, 𝐑 = I ⊗ R:
+
+    q = 𝐑 q̃,  q̇ = 𝐑 (q̃̇ + Ω̂ q̃),  q̈ = 𝐑 (q̃̈ + 2 Ω̂ q̃̇ + Ω̂² q̃),
+
+Ω̂ = I ⊗ [Ω Y]× (block skew matrix). The mass matrix is M = m ⊗ I₃ (element and contactor),
+so it commutes with 𝐑 and Ω̂; the elastic and Kelvin–Voigt forces are objective,
+Q(𝐑q, 𝐑q̇) = 𝐑 Q(q, q̇) (their strain measures are quadratic forms eᵀ(C ⊗ I₃)e), and the
+Kelvin–Voigt force vanishes under a rigid rotation, Q_d(q, Ω̂q) = 0 (the strain rates
+eᵀ(C ⊗ Ω̂)e of a symmetric C and a skew Ω̂ are zero); the section and contactor constraints are
+dot products, hence invariant, and the drive r₀ = 0, d_u,0 = R X, d_w,0 = R Z becomes the
+fixed constraint of θ = 0. Premultiplied by 𝐑ᵀ, the equations of motion in the co-rotating
+frame are autonomous (the multipliers of the drive rotate with it):
+
+    F(q̃, q̃̇, q̃̈, λ) = M (q̃̈ + 2 Ω̂ q̃̇ + Ω̂² q̃) − Q(q̃, q̃̇ + Ω̂ q̃) + Φ_qᵀ λ = 0,  Φ(q̃) = 0.
+
+Relative equilibrium: F(q*, 0, 0, λ*) = 0, Φ(q*) = 0, the stress-free arc's rotating-frame
+statics under its centrifugal load −M Ω̂² q (Newton on the KKT system). Linearisation there,
+constant in time:
+
+    M δq̈ + (2 M Ω̂ + C_t) δq̇ + (M Ω̂² + K_t + C_t Ω̂ + Σλ* Φ_qq) δq + Φ_qᵀ δλ = 0,  Φ_q δq = 0,
+
+K_t = −∂Q/∂q and C_t = −∂Q/∂q̇ at (q*, Ω̂q*) (for Kelvin–Voigt K_t's damping part cancels
+C_t Ω̂, the derivative of Q_d(q, Ω̂q) ≡ 0). With δq = Z y on the null space Z of Φ_q(q*)
+(the constraints eliminated) and mass-normalised coordinates, the first-order form has 2·dim Z
+eigenvalues, all finite; their largest real part is the growth rate.
+
+Critical speeds. The centrifugal load Ω² M P q̃ (P the projection normal to Y) bends the arc
+further as Ω rises towards the critical speed Ω_c of the arc's plane (where K_t − Ω² M P
+becomes singular on Z): the small-deflection branch below Ω_c deflects the arc outwards and
+the one above Ω_c lies on the side opposite the initial curvature (a Stodola–Jeffcott rotor
+with an initial bow). The two are not connected through small deflections, so continuation in
+Ω from the stress-free arc (Ω = 0) is used below Ω_c only; above it, the branch is reached
+from above: Newton from the stress-free arc at a start speed Ω_s ≥ Ω, whose first iterate is
+the linear static response (which has the opposite sign above Ω_c), with Ω_s moved away from
+Ω_c until Newton converges, and continuation down to Ω.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from reference.model import build_beam
+from reference.tether import Beam
+from settether.scenario import Scenario
+
+__all__ = [
+    "EquilibriumError",
+    "Linearisation",
+    "Operators",
+    "spin_matrix",
+    "rotating_residual",
+    "operators",
+    "reduced_eigenvalues",
+    "critical_speeds",
+    "static_index",
+    "relative_equilibrium",
+    "linearise",
+]
+
+#: the spin axis (global Y, docs/coordinates.md)
+SPIN_AXIS = np.array([0.0, 1.0, 0.0])
+#: continuation: the smallest step, relative to the way, before the continuation gives up
+SMALLEST_STEP = 1e-5
+#: Newton iterations allowed per continuation step (its predictor is close)
+STEP_ITERATIONS = 12
+#: how often the supercritical start speed may move away from the critical speed (doubling
+#: its distance each time)
+MAX_START_MOVES = 40
+
+
+class EquilibriumError(RuntimeError):
+    """No relative equilibrium was found at ``omega`` (rad/s); ``reached`` is the last spin
+    rate (rad/s) at which the continuation had one (NaN if none)."""
+
+    def __init__(self, omega: float, message: str, *, reached: float = math.nan) -> None:
+        super().__init__(message)
+        self.omega = omega
+        self.reached = reached
+
+
+@dataclass(frozen=True, kw_only=True)
+class Linearisation:
+    """The linearised ANCF tether about its relative equilibrium at constant spin."""
+
+    #: spin rate Ω, rad/s
+    omega: float
+    #: every finite eigenvalue of the constrained linearisation in the co-rotating frame,
+    #: both members of each conjugate pair, descending in the real part, 1/s
+    eigenvalues: np.ndarray
+    #: distance of the contactor's centre from the spin axis at the relative equilibrium, m
+    tip_offset: float
+    #: the equilibrium coordinates q* (co-rotating frame = inertial frame at θ = 0)
+    q: np.ndarray
+    #: Newton iterations spent on the equilibrium (all continuation steps)
+    newton_iterations: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class Operators:
+    """Constant coefficients of the rotating-frame linearisation, full coordinates:
+    M δq̈ + G δq̇ + K δq + Φ_qᵀ δλ = 0, Φ_q δq = 0."""
+
+    #: mass matrix M, kg (or kg·m, kg·m² by block)
+    mass: np.ndarray
+    #: G = 2 M Ω̂ + C_t (Coriolis and damping), kg/s
+    gyroscopic: np.ndarray
+    #: K = M Ω̂² + K_t + C_t Ω̂ + Σλ Φ_qq (centrifugal, tangent, constraint curvature), N/m
+    stiffness: np.ndarray
+    #: Φ_q at the equilibrium
+    constraint_jacobian: np.ndarray
+
+
+def spin_matrix(n_q: int, omega: float) -> sp.csr_matrix:
+    """Ω̂ = I ⊗ [Ω Y]×, the spin's skew matrix on every 3-vector block of q (1/s)."""
+    a = omega * SPIN_AXIS
+    cross = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return sp.kron(sp.identity(n_q // 3), cross, format="csr")
+
+
+def rotating_residual(
+    beam: Beam, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, lam: np.ndarray, omega: float
+) -> np.ndarray:
+    """F = M (q̈ + 2Ω̂q̇ + Ω̂²q) − Q(q, q̇ + Ω̂q) + Φ_qᵀλ: the equations of motion in the frame
+    co-rotating at Ω, q, q̇, q̈ the co-rotating coordinates and their rates (N)."""
+    W = spin_matrix(beam.n_q, omega)
+    inertia = beam.M @ (qdd + 2.0 * (W @ qd) + W @ (W @ q))
+    Q = beam.generalized_force(q, qd + W @ q, 0.0)
+    return inertia - Q + beam.constraint_jacobian(q).T @ lam
+
+
+def _tangents(beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float):
+    """K_t + Σλ Φ_qq, C_t (dense) and Φ_q at (q, Ω̂q), from the beam's Newton matrix."""
+    W = spin_matrix(beam.n_q, omega)
+    n = beam.n_q
+    _, J, A0 = beam.newton_system(q, W @ q, lam, 0.0, 0.0, 0.0)
+    _, _, A1 = beam.newton_system(q, W @ q, lam, 0.0, 0.0, 1.0)
+    K = A0[:n, :n].toarray()
+    return K, A1[:n, :n].toarray() - K, J.toarray()
+
+
+def operators(beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float) -> Operators:
+    """The linearisation's coefficients at (q, λ), spin Ω (see the module docstring)."""
+    W = spin_matrix(beam.n_q, omega).toarray()
+    M = beam.M.toarray()
+    K, C, J = _tangents(beam, q, lam, omega)
+    return Operators(
+        mass=M, gyroscopic=2.0 * M @ W + C, stiffness=M @ W @ W + K + C @ W, constraint_jacobian=J
+    )
+
+
+def reduced_eigenvalues(ops: Operators) -> np.ndarray:
+    """All 2·dim(null Φ_q) eigenvalues of the constrained linearisation, descending in the
+    real part (1/s).
+
+    With δq = Z y (Z an orthonormal basis of the null space of Φ_q) the reduced matrices
+    M_r, G_r, K_r give the first-order form A = [[0, I], [−M_r⁻¹K_r, −M_r⁻¹G_r]] (mass-
+    normalised by the Cholesky factor of M_r). Its eigenvalues span many decades (Kelvin–Voigt
+    damps the highest axial modes to λ ≈ −βω² ~ −1e9 1/s), and a backward-stable eigensolver
+    errs by ≈ ε‖A‖ in absolute terms: 5e-6 1/s on the growth rate of the 32-element tether.
+    The eigenvalues below τ = √(max|λ| · min|λ|) are therefore taken from the inverse
+    A⁻¹ = [[−K_r⁻¹G_r, −K_r⁻¹M_r], [I, 0]] (error ≈ ε|λ|²‖A⁻¹‖, relative accuracy for the
+    small ones), the rest from A; τ is moved into the widest gap of |λ| within a decade of
+    it, so that no eigenvalue is taken twice or lost.
+    """
+    Z = sla.null_space(ops.constraint_jacobian)
+    M, G, K = (Z.T @ A @ Z for A in (ops.mass, ops.gyroscopic, ops.stiffness))
+    n = Z.shape[1]
+    L = np.linalg.cholesky(M)
+
+    def normalised(A: np.ndarray) -> np.ndarray:
+        half = sla.solve_triangular(L, A, lower=True)
+        return sla.solve_triangular(L, half.T, lower=True).T
+
+    zero, one = np.zeros((n, n)), np.eye(n)
+    direct = sla.eigvals(np.block([[zero, one], [-normalised(K), -normalised(G)]]))
+    lu = sla.lu_factor(K)
+    inverse = 1.0 / sla.eigvals(
+        np.block([[-sla.lu_solve(lu, G), -sla.lu_solve(lu, M)], [one, zero]])
+    )
+    tau = _split(np.abs(direct), math.sqrt(np.abs(direct).max() * np.abs(inverse).min()))
+    lam = np.concatenate([inverse[np.abs(inverse) < tau], direct[np.abs(direct) >= tau]])
+    if len(lam) != 2 * n:
+        raise RuntimeError(
+            f"the eigenvalues of A and A⁻¹ disagree about how many lie below |λ| = {tau:.6g} 1/s"
+        )
+    return lam[np.lexsort((lam.imag, -lam.real))]
+
+
+def _split(moduli: np.ndarray, tau: float) -> float:
+    """τ moved to the middle of the widest relative gap of the sorted moduli whose middle lies
+    within a decade of τ (τ itself if no modulus lies near it)."""
+    m = np.sort(moduli)
+    middles = np.sqrt(m[:-1] * m[1:])
+    near = np.flatnonzero((middles > tau / 10.0) & (middles < tau * 10.0))
+    if near.size == 0:
+        return tau
+    k = near[np.argmax(m[near + 1] / m[near])]
+    return float(middles[k])
+
+
+def critical_speeds(beam: Beam) -> tuple[np.ndarray, np.ndarray]:
+    """Critical speeds of the stress-free tether and each one's share of the centrifugal load.
+
+    Ω_k² are the eigenvalues of Zᵀ K Z φ = Ω² Zᵀ M P Z φ at the stress-free state (λ = 0): the
+    speeds at which the rotating-frame static stiffness K − Ω² M P is singular. The share of
+    mode k is its part (φ_kᵀ f)² of the static compliance fᵀ K⁻¹ f = Σ (φ_kᵀ f)² under the
+    centrifugal load f = Zᵀ M P q₀ of the stress-free shape (all zero for a straight tether).
+
+    Returns
+    -------
+    speeds (rad/s, ascending) and shares (dimensionless, summing to 1, or all 0).
+    """
+    q0 = beam.q_stress_free
+    K, _, J = _tangents(beam, q0, np.zeros(beam.n_c), 0.0)
+    W = spin_matrix(beam.n_q, 1.0)
+    centrifugal = -(beam.M @ (W @ W)).toarray()  # M P: Ω̂² = −Ω² P
+    Z = sla.null_space(J)
+    mu, phi = sla.eigh(Z.T @ centrifugal @ Z, Z.T @ K @ Z)  # μ = 1/Ω², φᵀKφ = 1
+    order = np.argsort(-mu)
+    mu, phi = mu[order], phi[:, order]
+    with np.errstate(divide="ignore"):
+        speeds = np.where(mu > 0.0, 1.0 / np.sqrt(np.maximum(mu, 0.0)), np.inf)
+    part = (phi.T @ (Z.T @ centrifugal @ q0)) ** 2
+    total = part.sum()
+    return speeds, (part / total if total > 0.0 else part)
+
+
+def _newton(
+    beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float, tolerance: float, max_iterations: int
+) -> tuple[tuple[np.ndarray, np.ndarray] | None, int]:
+    """The relative equilibrium at Ω from (q, λ) by Newton on the KKT system (None on
+    failure) and the iterations spent."""
+    n, zero = beam.n_q, np.zeros(beam.n_q)
+    for it in range(1, max_iterations + 1):
+        ops = operators(beam, q, lam, omega)
+        J = ops.constraint_jacobian
+        A = sp.csc_matrix(np.block([[ops.stiffness, J.T], [J, np.zeros((beam.n_c, beam.n_c))]]))
+        r = np.concatenate(
+            [rotating_residual(beam, q, zero, zero, lam, omega), beam.constraints(q, 0.0)]
+        )
+        dx = spla.splu(A).solve(-r)
+        if not np.all(np.isfinite(dx)):
+            return None, it
+        q, lam = q + dx[:n], lam + dx[n:]
+        if np.max(np.abs(dx[:n])) <= tolerance * beam.length:
+            return (q, lam), it
+    return None, max_iterations
+
+
+def static_index(beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float) -> int:
+    """Number of negative eigenvalues of the rotating-frame static stiffness on the constraint
+    manifold, Zᵀ(M Ω̂² + K_t + C_t Ω̂ + Σλ Φ_qq)Z against ZᵀMZ (symmetric part): the Morse
+    index of the equilibrium, which changes by one where a branch folds."""
+    ops = operators(beam, q, lam, omega)
+    Z = sla.null_space(ops.constraint_jacobian)
+    K = Z.T @ ops.stiffness @ Z
+    return int(np.sum(sla.eigvalsh(0.5 * (K + K.T), Z.T @ ops.mass @ Z) < 0.0))
+
+
+def _continue(
+    beam: Beam,
+    start: tuple[float, np.ndarray, np.ndarray],
+    omega: float,
+    tolerance: float,
+    max_iterations: int,
+    index: int | None = None,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """From the equilibrium (Ω_s, q, λ) along the branch to Ω, secant predictor, steps halved
+    where Newton fails (or lands on an equilibrium of another Morse ``index``, if given) and
+    grown where it converges in a third of its iterations (at most ``max_iterations`` and
+    STEP_ITERATIONS). Returns q, λ and the iterations."""
+    max_iterations = min(max_iterations, STEP_ITERATIONS)
+    w, q, lam = start
+    its_total, previous = 0, None
+    step = omega - w
+    while w != omega:
+        target = omega if abs(step) >= abs(omega - w) else w + step
+        q_guess, lam_guess = q, lam
+        if previous is not None:
+            w_old, q_old, lam_old = previous
+            s = (target - w) / (w - w_old)
+            q_guess, lam_guess = q + s * (q - q_old), lam + s * (lam - lam_old)
+        solved, its = _newton(beam, q_guess, lam_guess, target, tolerance, max_iterations)
+        its_total += its
+        if solved is not None and index is not None:
+            solved = solved if static_index(beam, *solved, target) == index else None
+        if solved is None:
+            step = 0.5 * (target - w)
+            if abs(step) < SMALLEST_STEP * abs(omega - start[0]):
+                raise EquilibriumError(
+                    omega,
+                    f"no relative equilibrium beyond Ω = {w:.6g} rad/s on the way to "
+                    f"Ω = {omega:.6g} rad/s (continuation step below {SMALLEST_STEP:g} of the way)",
+                    reached=w,
+                )
+            continue
+        previous = (w, q, lam)
+        (q, lam), step, w = solved, target - w, target
+        if its <= max_iterations // 3:
+            step *= 1.5
+    return q, lam, its_total
+
+
+def relative_equilibrium(
+    beam: Beam, omega: float, *, tolerance: float, max_iterations: int
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The small-deflection relative equilibrium (q*, λ*) at spin Ω and the Newton iterations.
+
+    Below the critical speed Ω_c of the arc's plane (the critical mode with the largest share
+    of the centrifugal load, :func:`critical_speeds`): continuation from the stress-free state
+    at Ω = 0. Above it: from a start speed Ω_s ≥ Ω where Newton from the stress-free state (its
+    first iterate the linear static response, on the side opposite the curvature) converges to
+    an equilibrium whose Morse index (:func:`static_index`) is the number of critical speeds
+    below Ω_s, as on the small-deflection branch (Ω_s = Ω, else its distance to Ω_c doubled
+    until it does), then continuation down to Ω keeping that index. A straight stress-free
+    tether has no loaded critical speed and stays straight.
+
+    The branch above Ω_c (an imperfect pitchfork: the initial curvature is the imperfection,
+    the swung-out tether the far branch) folds back at some Ω_f > Ω_c: between Ω_c and Ω_f
+    the only relative equilibria are of large deflection, and none is returned.
+
+    Raises
+    ------
+    EquilibriumError if no small-deflection equilibrium is found (names Ω; and Ω_f, if the
+    branch was followed down to its fold).
+    """
+    q0, lam0 = beam.q_stress_free, np.zeros(beam.n_c)
+    speeds, shares = critical_speeds(beam)
+    critical = speeds[int(np.argmax(shares))] if shares.any() else math.inf
+    if omega < critical:
+        return _continue(beam, (0.0, q0, lam0), omega, tolerance, max_iterations)
+    start, its = omega, 0
+    for _ in range(MAX_START_MOVES):
+        index = int(np.sum(speeds < start))
+        solved, used = _newton(beam, q0, lam0, start, tolerance, max_iterations)
+        its += used
+        if solved is not None and static_index(beam, *solved, start) == index:
+            break
+        start = critical + 2.0 * (start - critical)
+    else:
+        raise EquilibriumError(
+            omega, f"Newton from the stress-free state failed up to Ω = {start:.6g} rad/s"
+        )
+    try:
+        q, lam, rest = _continue(beam, (start, *solved), omega, tolerance, max_iterations, index)
+    except EquilibriumError as error:
+        raise EquilibriumError(
+            omega,
+            f"no small-deflection relative equilibrium at Ω = {omega:.6g} rad/s: the branch "
+            f"opposite the initial curvature folds back at Ω_f ≈ {error.reached:.6g} rad/s, "
+            f"above the critical speed Ω_c = {critical:.6g} rad/s of the arc's plane",
+            reached=error.reached,
+        ) from error
+    return q, lam, its + rest
+
+
+def linearise(scenario: Scenario, omega: float) -> Linearisation:
+    """The ANCF tether of ``scenario`` linearised about its relative equilibrium at constant
+    spin Ω (rad/s) about Y, in the co-rotating frame (MODEL.md §8).
+
+    The scenario's stress-free shape (``deviation``), section, contactor, ``ancf.elements``
+    and damping law ('kelvin-voigt' with β as :func:`reference.model.kelvin_voigt_time`, or
+    'none') are used; its spin history is not (Ω is constant). Newton stops at
+    max |Δq| ≤ ``solver.tolerance`` · L within ``solver.max_iterations``.
+
+    Raises
+    ------
+    ValueError for a negative or non-finite Ω, ``damping.law`` = 'modal' (not defined for the
+    ANCF model) or ``drag.enabled`` (the drag turns at the orbital rate, not with the tether:
+    no relative equilibrium).
+    EquilibriumError if no relative equilibrium is found.
+    """
+    if not (math.isfinite(omega) and omega >= 0.0):
+        raise ValueError(f"omega = {omega!r} rad/s: the spin rate must be finite and >= 0")
+    if scenario.damping.law not in ("kelvin-voigt", "none"):
+        raise ValueError(
+            f"damping.law = {scenario.damping.law!r} is not defined for the ANCF stability "
+            "analysis; use 'kelvin-voigt' or 'none'"
+        )
+    if scenario.drag.enabled:
+        raise ValueError(
+            "drag.enabled = true: the drag turns at the orbital rate, not with the tether, so "
+            "the spinning tether has no relative equilibrium under it; set drag.enabled = false"
+        )
+    beam, _ = build_beam(scenario)
+    q, lam, its = relative_equilibrium(
+        beam,
+        omega,
+        tolerance=scenario.solver.tolerance,
+        max_iterations=scenario.solver.max_iterations,
+    )
+    centre = beam.contactor_centre(q)
+    return Linearisation(
+        omega=omega,
+        eigenvalues=reduced_eigenvalues(operators(beam, q, lam, omega)),
+        tip_offset=float(np.linalg.norm(centre - (centre @ SPIN_AXIS) * SPIN_AXIS)),
+        q=q,
+        newton_iterations=its,
+    )
