@@ -35,8 +35,17 @@ the one above Ω_c lies on the side opposite the initial curvature (a Stodola–
 with an initial bow). The two are not connected through small deflections, so continuation in
 Ω from the stress-free arc (Ω = 0) is used below Ω_c only; above it, the branch is reached
 from above: Newton from the stress-free arc at a start speed Ω_s ≥ Ω, whose first iterate is
-the linear static response (which has the opposite sign above Ω_c), with Ω_s moved away from
-Ω_c until Newton converges, and continuation down to Ω.
+the linear static response (which has the opposite sign above Ω_c), accepted if its static
+stiffness along the critical mode is negative (≈ Ω_c² − Ω², as on the linear rotor), with Ω_s
+moved away from Ω_c until it is; then continuation down to Ω keeping that sign. The
+geometric nonlinearity makes this an imperfect pitchfork: the branch opposite the curvature
+folds back at some Ω_f > Ω_c, where that stiffness vanishes (0.0446 rad/s for 8 elements,
+L = 30 m, Ω_c = 0.0366 rad/s, with the contactor 10.7 m off the axis); between Ω_c and Ω_f
+only large-deflection equilibria exist, and :func:`linearise` reports the fold instead.
+
+Eigenvalues. The reduced first-order form spans many decades (Kelvin–Voigt puts the highest
+axial modes at λ ≈ −βω² ~ −1e9 1/s), so the small eigenvalues are taken from its inverse
+(:func:`reduced_eigenvalues`).
 """
 
 from __future__ import annotations
@@ -62,7 +71,7 @@ __all__ = [
     "operators",
     "reduced_eigenvalues",
     "critical_speeds",
-    "static_index",
+    "mode_stiffness",
     "relative_equilibrium",
     "linearise",
 ]
@@ -110,14 +119,15 @@ class Operators:
     """Constant coefficients of the rotating-frame linearisation, full coordinates:
     M δq̈ + G δq̇ + K δq + Φ_qᵀ δλ = 0, Φ_q δq = 0."""
 
-    #: mass matrix M, kg (or kg·m, kg·m² by block)
-    mass: np.ndarray
-    #: G = 2 M Ω̂ + C_t (Coriolis and damping), kg/s
-    gyroscopic: np.ndarray
-    #: K = M Ω̂² + K_t + C_t Ω̂ + Σλ Φ_qq (centrifugal, tangent, constraint curvature), N/m
-    stiffness: np.ndarray
-    #: Φ_q at the equilibrium
-    constraint_jacobian: np.ndarray
+    #: mass matrix M, kg (or kg·m, kg·m² by block), sparse
+    mass: sp.csr_matrix
+    #: G = 2 M Ω̂ + C_t (Coriolis and damping), kg/s, sparse
+    gyroscopic: sp.csr_matrix
+    #: K = M Ω̂² + K_t + C_t Ω̂ + Σλ Φ_qq (centrifugal, tangent, constraint curvature), N/m,
+    #: sparse
+    stiffness: sp.csr_matrix
+    #: Φ_q at the equilibrium, sparse
+    constraint_jacobian: sp.csr_matrix
 
 
 def spin_matrix(n_q: int, omega: float) -> sp.csr_matrix:
@@ -138,20 +148,22 @@ def rotating_residual(
     return inertia - Q + beam.constraint_jacobian(q).T @ lam
 
 
-def _tangents(beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float):
-    """K_t + Σλ Φ_qq, C_t (dense) and Φ_q at (q, Ω̂q), from the beam's Newton matrix."""
+def _tangents(
+    beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float
+) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    """K_t + Σλ Φ_qq, C_t and Φ_q at (q, Ω̂q), from the beam's Newton matrix."""
     W = spin_matrix(beam.n_q, omega)
     n = beam.n_q
     _, J, A0 = beam.newton_system(q, W @ q, lam, 0.0, 0.0, 0.0)
     _, _, A1 = beam.newton_system(q, W @ q, lam, 0.0, 0.0, 1.0)
-    K = A0[:n, :n].toarray()
-    return K, A1[:n, :n].toarray() - K, J.toarray()
+    K = sp.csr_matrix(A0[:n, :n])
+    return K, sp.csr_matrix(A1[:n, :n]) - K, sp.csr_matrix(J)
 
 
 def operators(beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float) -> Operators:
     """The linearisation's coefficients at (q, λ), spin Ω (see the module docstring)."""
-    W = spin_matrix(beam.n_q, omega).toarray()
-    M = beam.M.toarray()
+    W = spin_matrix(beam.n_q, omega)
+    M = sp.csr_matrix(beam.M)
     K, C, J = _tangents(beam, q, lam, omega)
     return Operators(
         mass=M, gyroscopic=2.0 * M @ W + C, stiffness=M @ W @ W + K + C @ W, constraint_jacobian=J
@@ -172,8 +184,8 @@ def reduced_eigenvalues(ops: Operators) -> np.ndarray:
     small ones), the rest from A; τ is moved into the widest gap of |λ| within a decade of
     it, so that no eigenvalue is taken twice or lost.
     """
-    Z = sla.null_space(ops.constraint_jacobian)
-    M, G, K = (Z.T @ A @ Z for A in (ops.mass, ops.gyroscopic, ops.stiffness))
+    Z = sla.null_space(ops.constraint_jacobian.toarray())
+    M, G, K = (Z.T @ (A @ Z) for A in (ops.mass, ops.gyroscopic, ops.stiffness))
     n = Z.shape[1]
     L = np.linalg.cholesky(M)
 
@@ -220,19 +232,25 @@ def critical_speeds(beam: Beam) -> tuple[np.ndarray, np.ndarray]:
     -------
     speeds (rad/s, ascending) and shares (dimensionless, summing to 1, or all 0).
     """
+    speeds, shares, _ = _critical_modes(beam)
+    return speeds, shares
+
+
+def _critical_modes(beam: Beam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`critical_speeds` and the critical modes (columns, full coordinates)."""
     q0 = beam.q_stress_free
     K, _, J = _tangents(beam, q0, np.zeros(beam.n_c), 0.0)
     W = spin_matrix(beam.n_q, 1.0)
-    centrifugal = -(beam.M @ (W @ W)).toarray()  # M P: Ω̂² = −Ω² P
-    Z = sla.null_space(J)
-    mu, phi = sla.eigh(Z.T @ centrifugal @ Z, Z.T @ K @ Z)  # μ = 1/Ω², φᵀKφ = 1
+    centrifugal = -(beam.M @ (W @ W))  # M P: Ω̂² = −Ω² P
+    Z = sla.null_space(J.toarray())
+    mu, phi = sla.eigh(Z.T @ (centrifugal @ Z), Z.T @ (K @ Z))  # μ = 1/Ω², φᵀKφ = 1
     order = np.argsort(-mu)
     mu, phi = mu[order], phi[:, order]
     with np.errstate(divide="ignore"):
         speeds = np.where(mu > 0.0, 1.0 / np.sqrt(np.maximum(mu, 0.0)), np.inf)
     part = (phi.T @ (Z.T @ centrifugal @ q0)) ** 2
     total = part.sum()
-    return speeds, (part / total if total > 0.0 else part)
+    return speeds, (part / total if total > 0.0 else part), Z @ phi
 
 
 def _newton(
@@ -244,7 +262,7 @@ def _newton(
     for it in range(1, max_iterations + 1):
         ops = operators(beam, q, lam, omega)
         J = ops.constraint_jacobian
-        A = sp.csc_matrix(np.block([[ops.stiffness, J.T], [J, np.zeros((beam.n_c, beam.n_c))]]))
+        A = sp.bmat([[ops.stiffness, J.T], [J, None]], format="csc")
         r = np.concatenate(
             [rotating_residual(beam, q, zero, zero, lam, omega), beam.constraints(q, 0.0)]
         )
@@ -257,14 +275,20 @@ def _newton(
     return None, max_iterations
 
 
-def static_index(beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float) -> int:
-    """Number of negative eigenvalues of the rotating-frame static stiffness on the constraint
-    manifold, Zᵀ(M Ω̂² + K_t + C_t Ω̂ + Σλ Φ_qq)Z against ZᵀMZ (symmetric part): the Morse
-    index of the equilibrium, which changes by one where a branch folds."""
+def mode_stiffness(
+    beam: Beam, q: np.ndarray, lam: np.ndarray, omega: float, mode: np.ndarray
+) -> float:
+    """Static stiffness of the equilibrium along a mode, 1/s²: the eigenvalue of the
+    rotating-frame static stiffness Zᵀ(M Ω̂² + K_t + C_t Ω̂ + Σλ Φ_qq)Z (symmetric part)
+    against ZᵀMZ whose eigenvector is closest (in M) to the mode projected on Z. Along the
+    arc-plane's critical mode it is ≈ Ω_c² − Ω² on the small-deflection branch above Ω_c, and
+    it changes sign where that branch folds back."""
     ops = operators(beam, q, lam, omega)
-    Z = sla.null_space(ops.constraint_jacobian)
-    K = Z.T @ ops.stiffness @ Z
-    return int(np.sum(sla.eigvalsh(0.5 * (K + K.T), Z.T @ ops.mass @ Z) < 0.0))
+    Z = sla.null_space(ops.constraint_jacobian.toarray())
+    K, M = Z.T @ (ops.stiffness @ Z), Z.T @ (ops.mass @ Z)
+    w2, V = sla.eigh(0.5 * (K + K.T), M)
+    overlap = np.abs(V.T @ (M @ (Z.T @ mode)))
+    return float(w2[np.argmax(overlap)])
 
 
 def _continue(
@@ -273,10 +297,11 @@ def _continue(
     omega: float,
     tolerance: float,
     max_iterations: int,
-    index: int | None = None,
+    mode: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """From the equilibrium (Ω_s, q, λ) along the branch to Ω, secant predictor, steps halved
-    where Newton fails (or lands on an equilibrium of another Morse ``index``, if given) and
+    where Newton fails (or, given a ``mode``, lands where the static stiffness along it is not
+    negative: :func:`mode_stiffness`) and
     grown where it converges in a third of its iterations (at most ``max_iterations`` and
     STEP_ITERATIONS). Returns q, λ and the iterations."""
     max_iterations = min(max_iterations, STEP_ITERATIONS)
@@ -292,8 +317,8 @@ def _continue(
             q_guess, lam_guess = q + s * (q - q_old), lam + s * (lam - lam_old)
         solved, its = _newton(beam, q_guess, lam_guess, target, tolerance, max_iterations)
         its_total += its
-        if solved is not None and index is not None:
-            solved = solved if static_index(beam, *solved, target) == index else None
+        if solved is not None and mode is not None:
+            solved = solved if mode_stiffness(beam, *solved, target, mode) < 0.0 else None
         if solved is None:
             step = 0.5 * (target - w)
             if abs(step) < SMALLEST_STEP * abs(omega - start[0]):
@@ -320,9 +345,9 @@ def relative_equilibrium(
     of the centrifugal load, :func:`critical_speeds`): continuation from the stress-free state
     at Ω = 0. Above it: from a start speed Ω_s ≥ Ω where Newton from the stress-free state (its
     first iterate the linear static response, on the side opposite the curvature) converges to
-    an equilibrium whose Morse index (:func:`static_index`) is the number of critical speeds
-    below Ω_s, as on the small-deflection branch (Ω_s = Ω, else its distance to Ω_c doubled
-    until it does), then continuation down to Ω keeping that index. A straight stress-free
+    an equilibrium whose static stiffness along the critical mode (:func:`mode_stiffness`) is
+    negative, as on the small-deflection branch (Ω_s = Ω, else its distance to Ω_c doubled
+    until it does), then continuation down to Ω keeping that sign. A straight stress-free
     tether has no loaded critical speed and stays straight.
 
     The branch above Ω_c (an imperfect pitchfork: the initial curvature is the imperfection,
@@ -335,16 +360,18 @@ def relative_equilibrium(
     branch was followed down to its fold).
     """
     q0, lam0 = beam.q_stress_free, np.zeros(beam.n_c)
-    speeds, shares = critical_speeds(beam)
-    critical = speeds[int(np.argmax(shares))] if shares.any() else math.inf
+    speeds, shares, modes = _critical_modes(beam)
+    if not shares.any():
+        return _continue(beam, (0.0, q0, lam0), omega, tolerance, max_iterations)
+    k = int(np.argmax(shares))
+    critical, mode = speeds[k], modes[:, k]
     if omega < critical:
         return _continue(beam, (0.0, q0, lam0), omega, tolerance, max_iterations)
     start, its = omega, 0
     for _ in range(MAX_START_MOVES):
-        index = int(np.sum(speeds < start))
         solved, used = _newton(beam, q0, lam0, start, tolerance, max_iterations)
         its += used
-        if solved is not None and static_index(beam, *solved, start) == index:
+        if solved is not None and mode_stiffness(beam, *solved, start, mode) < 0.0:
             break
         start = critical + 2.0 * (start - critical)
     else:
@@ -352,7 +379,7 @@ def relative_equilibrium(
             omega, f"Newton from the stress-free state failed up to Ω = {start:.6g} rad/s"
         )
     try:
-        q, lam, rest = _continue(beam, (start, *solved), omega, tolerance, max_iterations, index)
+        q, lam, rest = _continue(beam, (start, *solved), omega, tolerance, max_iterations, mode)
     except EquilibriumError as error:
         raise EquilibriumError(
             omega,

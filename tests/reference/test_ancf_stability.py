@@ -25,7 +25,6 @@ from reference.stability import (
     relative_equilibrium,
     rotating_residual,
     spin_matrix,
-    static_index,
 )
 from reference.tether import Drive
 from settether.scenario import load_scenario, with_overrides
@@ -114,8 +113,8 @@ def test_equilibrium_lies_on_the_small_deflection_branch(omega, side):
     contactor lies on the side opposite the initial curvature (+X), at about the linear
     rotor's δ₀ Ω_c²/(Ω_c² − Ω²) (first-mode estimate, a few per cent off through the higher
     modes and the geometric nonlinearity). At 0.046 rad/s, just above the fold, Newton from
-    the stress-free arc lands on the fold's other (large, −14.7 m) part, of the wrong Morse
-    index; the branch is then reached from above."""
+    the stress-free arc lands on the fold's other (large, −14.7 m) part, where the static
+    stiffness along the critical mode is positive; the branch is then reached from above."""
     scenario = _scenario("kelvin-voigt")
     beam, _ = build_beam(scenario)
     q, lam, _ = relative_equilibrium(beam, omega, tolerance=1e-11, max_iterations=30)
@@ -131,7 +130,12 @@ def test_equilibrium_lies_on_the_small_deflection_branch(omega, side):
     assert np.sign(x) == side
     linear = x0 * critical**2 / (critical**2 - omega**2)
     assert abs(x / linear - 1.0) < 0.25
-    assert static_index(beam, q, lam, omega) == np.sum(speeds < omega)
+    # the Morse index (negative static stiffnesses) of the small-deflection branch: one per
+    # critical speed below Ω (this one: none near Ω)
+    ops = operators(beam, q, lam, omega)
+    Z = null_space(ops.constraint_jacobian.toarray())
+    w2 = eigvalsh(Z.T @ (ops.stiffness @ Z), Z.T @ (ops.mass @ Z))
+    assert np.sum(w2 < 0.0) == np.sum(speeds < omega)
 
 
 @pytest.mark.slow
@@ -149,8 +153,8 @@ def test_no_small_deflection_equilibrium_just_above_the_critical_speed():
     def smallest(omega: float) -> float:
         q, lam, _ = relative_equilibrium(beam, omega, tolerance=1e-11, max_iterations=30)
         ops = operators(beam, q, lam, omega)
-        Z = null_space(ops.constraint_jacobian)
-        return np.abs(eigvalsh(Z.T @ ops.stiffness @ Z, Z.T @ ops.mass @ Z)).min()
+        Z = null_space(ops.constraint_jacobian.toarray())
+        return np.abs(eigvalsh(Z.T @ (ops.stiffness @ Z), Z.T @ (ops.mass @ Z))).min()
 
     assert smallest(1.004 * fold) / smallest(1.001 * fold) == pytest.approx(2.0, rel=0.1)
 
@@ -181,8 +185,8 @@ def test_linear_operator_matches_finite_differences_of_the_residual():
     # Kelvin–Voigt's part of K_t cancels C_t Ω̂ (Q_d(q, Ω̂q) ≡ 0): the stiffness does not
     # depend on the damping
     undamped, _ = build_beam(_scenario("none", 4))
-    K0 = operators(undamped, q, lam, omega).stiffness
-    assert np.abs(ops.stiffness - K0).max() < 1e-9 * np.abs(K0).max()
+    K0 = operators(undamped, q, lam, omega).stiffness.toarray()
+    assert np.abs(ops.stiffness.toarray() - K0).max() < 1e-9 * np.abs(K0).max()
 
 
 # -- the non-spinning limits ---------------------------------------------------------------
