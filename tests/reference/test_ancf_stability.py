@@ -22,6 +22,7 @@ from reference.stability import (
     critical_speeds,
     linearise,
     operators,
+    reduced_eigenvalues,
     relative_equilibrium,
     rotating_residual,
     spin_matrix,
@@ -277,9 +278,9 @@ def test_bad_input_is_refused_with_the_key():
 
 
 # -- the nonlinear integrator at the relative equilibrium ------------------------------------
-def _drift(scenario, omega: float, q: np.ndarray, t_end: float, dt: float) -> float:
-    """Largest distance of the contactor from its equilibrium position in the co-rotating
-    frame, integrating the beam at constant spin from q(0) = q*, q̇(0) = Ω̂ q*, m."""
+def _spinning(scenario, omega: float):
+    """The scenario's beam driven at constant spin Ω from θ(0) = 0, and the integrator's
+    parameters."""
     beam, _ = build_beam(scenario)
     beam.drive = Drive(
         axis=(0.0, 1.0, 0.0),
@@ -292,13 +293,21 @@ def _drift(scenario, omega: float, q: np.ndarray, t_end: float, dt: float) -> fl
         tolerance=scenario.solver.tolerance,
         position_scale=scenario.tether.length,
     )
-    state = initial_state(beam, q, spin_matrix(beam.n_q, omega) @ q, 0.0)
-    target, drift = beam.contactor_centre(q), 0.0
+    return beam, params
+
+
+def _offsets(scenario, omega, q, qd, t_end: float, dt: float, target: np.ndarray):
+    """Times and distances of the contactor from ``target`` in the co-rotating frame,
+    integrating from q(0) = q, q̇(0) = Ω̂q + qd (co-rotating rates qd) at constant spin."""
+    beam, params = _spinning(scenario, omega)
+    state = initial_state(beam, q, spin_matrix(beam.n_q, omega) @ q + qd, 0.0)
+    times, distances = [], []
     for _ in range(int(round(t_end / dt))):
         state = advance(beam, state, dt, params, max_halvings=0)[0][-1]
         back = Rotation.from_rotvec([0.0, -omega * state.t, 0.0]).as_matrix()
-        drift = max(drift, float(np.linalg.norm(back @ beam.contactor_centre(state.q) - target)))
-    return drift
+        times.append(state.t)
+        distances.append(float(np.linalg.norm(back @ beam.contactor_centre(state.q) - target)))
+    return np.array(times), np.array(distances)
 
 
 def test_integrator_started_at_the_relative_equilibrium_stays_there():
@@ -307,10 +316,45 @@ def test_integrator_started_at_the_relative_equilibrium_stays_there():
     scenario = _scenario("kelvin-voigt")
     omega = 0.1
     lin = linearise(scenario, omega)
-    coarse = _drift(scenario, omega, lin.q, 10.0, 0.05)
-    fine = _drift(scenario, omega, lin.q, 10.0, 0.025)
-    assert coarse < 1e-4 * lin.tip_offset
-    assert 3.0 < coarse / fine < 5.0
     beam, _ = build_beam(scenario)
     centre = beam.contactor_centre(lin.q)
     assert math.isclose(lin.tip_offset, math.hypot(centre[0], centre[2]), rel_tol=1e-12)
+    rest = np.zeros(beam.n_q)
+    coarse = _offsets(scenario, omega, lin.q, rest, 10.0, 0.05, centre)[1].max()
+    fine = _offsets(scenario, omega, lin.q, rest, 10.0, 0.025, centre)[1].max()
+    assert coarse < 1e-4 * lin.tip_offset
+    assert 3.0 < coarse / fine < 5.0
+
+
+@pytest.mark.slow
+def test_a_small_whirl_grows_at_the_linear_rate_in_the_nonlinear_integrator():
+    """Started on the growing eigenvector (1 mm at the tip) about the relative equilibrium at
+    0.1 rad/s, Kelvin–Voigt: the peaks per period of the contactor's distance from its
+    equilibrium grow at σ over two e-folding times (measured: 7e-4 relative; the 5 % of issue
+    8 is the cross-model criterion)."""
+    scenario = _scenario("kelvin-voigt")
+    omega = 0.1
+    beam, _ = build_beam(scenario)
+    q, lam, _ = relative_equilibrium(beam, omega, tolerance=1e-11, max_iterations=30)
+    ops = operators(beam, q, lam, omega)
+    growing = reduced_eigenvalues(ops)[0]
+    Z = null_space(ops.constraint_jacobian.toarray())
+    M, G, K = (Z.T @ (A @ Z) for A in (ops.mass, ops.gyroscopic, ops.stiffness))
+    y = np.linalg.svd(growing**2 * M + growing * G + K)[2][-1].conj()
+    shape = Z @ y
+    shape /= np.abs(shape[beam.slot(beam.n_el, "r")]).max() / 1e-3
+    period = 2.0 * math.pi / abs(growing.imag)
+    t_end = 2.0 / growing.real
+    times, distances = _offsets(
+        scenario,
+        omega,
+        q + shape.real,
+        (growing * shape).real,
+        t_end,
+        0.1,
+        beam.contactor_centre(q),
+    )
+    window = (times // period).astype(int)
+    peaks = [np.argmax(np.where(window == k, distances, -1.0)) for k in range(1, window.max())]
+    rate = np.polyfit(times[peaks], np.log(distances[peaks]), 1)[0]
+    assert rate == pytest.approx(growing.real, rel=1e-2)
