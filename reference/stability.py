@@ -299,11 +299,12 @@ def _continue(
     max_iterations: int,
     mode: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """From the equilibrium (Ω_s, q, λ) along the branch to Ω, secant predictor, steps halved
-    where Newton fails (or, given a ``mode``, lands where the static stiffness along it is not
-    negative: :func:`mode_stiffness`) and
-    grown where it converges in a third of its iterations (at most ``max_iterations`` and
-    STEP_ITERATIONS). Returns q, λ and the iterations."""
+    """From the equilibrium (Ω_s, q, λ) along the branch to Ω with a secant predictor.
+
+    A step is halved where Newton fails (in at most ``max_iterations`` and STEP_ITERATIONS)
+    or, given a ``mode``, lands where the static stiffness along it is not negative
+    (:func:`mode_stiffness`), and grown where Newton converges in a third of its iterations.
+    Returns q, λ and the Newton iterations."""
     max_iterations = min(max_iterations, STEP_ITERATIONS)
     w, q, lam = start
     its_total, previous = 0, None
@@ -395,17 +396,21 @@ def linearise(scenario: Scenario, omega: float) -> Linearisation:
     """The ANCF tether of ``scenario`` linearised about its relative equilibrium at constant
     spin Ω (rad/s) about Y, in the co-rotating frame (MODEL.md §8).
 
-    The scenario's stress-free shape (``deviation``), section, contactor, ``ancf.elements``
-    and damping law ('kelvin-voigt' with β as :func:`reference.model.kelvin_voigt_time`, or
-    'none') are used; its spin history is not (Ω is constant). Newton stops at
-    max |Δq| ≤ ``solver.tolerance`` · L within ``solver.max_iterations``.
+    The scenario's stress-free shape (``deviation.kind`` 'curvature': the arc; 'deflection'
+    and 'none': straight, as in :func:`reference.model.build_beam`), section, contactor,
+    ``ancf.elements`` and damping law ('kelvin-voigt' with β as
+    :func:`reference.model.kelvin_voigt_time`, or 'none') are used; its spin history is not
+    (Ω is constant). Newton stops at max |Δq| ≤ ``solver.tolerance`` · L within
+    ``solver.max_iterations``. The eigenvalues are those of :func:`reduced_eigenvalues`
+    (the first is the growth rate); the equilibrium is :func:`relative_equilibrium`'s.
 
     Raises
     ------
     ValueError for a negative or non-finite Ω, ``damping.law`` = 'modal' (not defined for the
     ANCF model) or ``drag.enabled`` (the drag turns at the orbital rate, not with the tether:
     no relative equilibrium).
-    EquilibriumError if no relative equilibrium is found.
+    EquilibriumError if no small-deflection relative equilibrium is found, in particular
+    between the critical speed of the arc's plane and the fold of the branch above it.
     """
     if not (math.isfinite(omega) and omega >= 0.0):
         raise ValueError(f"omega = {omega!r} rad/s: the spin rate must be finite and >= 0")
