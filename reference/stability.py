@@ -71,6 +71,7 @@ __all__ = [
     "operators",
     "reduced_eigenvalues",
     "critical_speeds",
+    "plane_reflection",
     "mode_stiffness",
     "relative_equilibrium",
     "linearise",
@@ -83,8 +84,11 @@ SMALLEST_STEP = 1e-5
 #: Newton iterations allowed per continuation step (its predictor is close)
 STEP_ITERATIONS = 12
 #: how often the supercritical start speed may move away from the critical speed (doubling
-#: its distance each time)
+#: its distance each time), above the last loaded critical speed
 MAX_START_MOVES = 40
+#: start speeds between two loaded critical speeds: fractions of the way from Ω to their
+#: geometric mean, in logarithm
+START_FRACTIONS = (0.0, 0.5, 0.75, 1.0)
 
 
 class EquilibriumError(RuntimeError):
@@ -232,12 +236,13 @@ def critical_speeds(beam: Beam) -> tuple[np.ndarray, np.ndarray]:
     -------
     speeds (rad/s, ascending) and shares (dimensionless, summing to 1, or all 0).
     """
-    speeds, shares, _ = _critical_modes(beam)
+    speeds, shares, _, _ = _critical_modes(beam)
     return speeds, shares
 
 
-def _critical_modes(beam: Beam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`critical_speeds` and the critical modes (columns, full coordinates)."""
+def _critical_modes(beam: Beam) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`critical_speeds`, the critical modes (columns, full coordinates) and whether each
+    lies in the stress-free arc's plane (:func:`plane_reflection`; none for a straight tether)."""
     q0 = beam.q_stress_free
     K, _, J = _tangents(beam, q0, np.zeros(beam.n_c), 0.0)
     W = spin_matrix(beam.n_q, 1.0)
@@ -245,12 +250,39 @@ def _critical_modes(beam: Beam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Z = sla.null_space(J.toarray())
     mu, phi = sla.eigh(Z.T @ (centrifugal @ Z), Z.T @ (K @ Z))  # μ = 1/Ω², φᵀKφ = 1
     order = np.argsort(-mu)
-    mu, phi = mu[order], phi[:, order]
+    mu, phi = mu[order], Z @ phi[:, order]
     with np.errstate(divide="ignore"):
         speeds = np.where(mu > 0.0, 1.0 / np.sqrt(np.maximum(mu, 0.0)), np.inf)
-    part = (phi.T @ (Z.T @ centrifugal @ q0)) ** 2
+    part = (phi.T @ (centrifugal @ q0)) ** 2
     total = part.sum()
-    return speeds, (part / total if total > 0.0 else part), Z @ phi
+    T = plane_reflection(beam)
+    if T is None:
+        in_plane = np.zeros(len(speeds), dtype=bool)
+    else:
+        Mphi = beam.M @ phi
+        in_plane = np.einsum("ik,ik->k", phi, T @ Mphi) > 0.0  # parity ±1
+    return speeds, (part / total if total > 0.0 else part), phi, in_plane
+
+
+def plane_reflection(beam: Beam) -> sp.csr_matrix | None:
+    """The reflection T about the plane of the stress-free arc, acting on q: S = I − 2nnᵀ on
+    every 3-vector, times −1 on the director normal to the plane (a rigid section stays
+    right-handed). T q₀ = q₀ and T commutes with M, K and M P there (the strain measures and
+    constraints are invariant or change sign with squared energy), so every mode is in the
+    plane (Tφ = φ, loaded by the centrifugal force of the arc) or out of it (Tφ = −φ, not
+    loaded). None for a straight tether."""
+    q0 = beam.q_stress_free
+    normal = np.cross(SPIN_AXIS, q0[beam.slot(beam.n_el, "r")])
+    if np.linalg.norm(normal) == 0.0:
+        return None
+    normal /= np.linalg.norm(normal)
+    director = "d_w" if abs(q0[beam.slot(0, "d_w")] @ normal) > 0.5 else "d_u"
+    signs = np.ones(beam.n_q // 3)
+    signs[[beam.slot(n, director)[0] // 3 for n in range(beam.n_el + 1)]] = -1.0
+    T = sp.kron(sp.diags(signs), np.eye(3) - 2.0 * np.outer(normal, normal), format="csr")
+    if not np.allclose(T @ q0, q0, rtol=0.0, atol=1e-12 * beam.length):
+        raise ValueError("the stress-free state is not a plane arc through the spin axis")
+    return T
 
 
 def _newton(
@@ -342,18 +374,22 @@ def relative_equilibrium(
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """The small-deflection relative equilibrium (q*, λ*) at spin Ω and the Newton iterations.
 
-    Below the critical speed Ω_c of the arc's plane (the critical mode with the largest share
-    of the centrifugal load, :func:`critical_speeds`): continuation from the stress-free state
-    at Ω = 0. Above it: from a start speed Ω_s ≥ Ω where Newton from the stress-free state (its
-    first iterate the linear static response, on the side opposite the curvature) converges to
-    an equilibrium whose static stiffness along the critical mode (:func:`mode_stiffness`) is
-    negative, as on the small-deflection branch (Ω_s = Ω, else its distance to Ω_c doubled
-    until it does), then continuation down to Ω keeping that sign. A straight stress-free
-    tether has no loaded critical speed and stays straight.
+    The critical speeds of the modes in the arc's plane (:func:`critical_speeds`,
+    :func:`plane_reflection`) are the loaded ones: continuation in Ω cannot cross them. Below the
+    first (Ω_c): continuation from the stress-free state at Ω = 0. Above it, Ω lies between
+    two loaded critical speeds Ω_lo < Ω < Ω_hi (Ω_hi = ∞ above the last): Newton from the
+    stress-free state (its first iterate the linear static response) at a start speed in that
+    interval, Ω itself first, then speeds towards the interval's middle √(Ω_lo Ω_hi) (for
+    Ω_hi = ∞ the distance to Ω_lo doubled), accepted where the static stiffness along the
+    Ω_lo mode (:func:`mode_stiffness`) is negative, as on the small-deflection branch above
+    it; then continuation to Ω keeping that sign. A straight stress-free tether has no
+    loaded critical speed and stays straight.
 
-    The branch above Ω_c (an imperfect pitchfork: the initial curvature is the imperfection,
-    the swung-out tether the far branch) folds back at some Ω_f > Ω_c: between Ω_c and Ω_f
-    the only relative equilibria are of large deflection, and none is returned.
+    The branch above each loaded critical speed (an imperfect pitchfork: the initial
+    curvature is the imperfection, the swung-out tether the far branch) folds back at some
+    Ω_f > Ω_lo: between Ω_lo and Ω_f the only relative equilibria are of large deflection,
+    and none is returned (for the first, Ω_c = 0.0366 and Ω_f = 0.0446 rad/s at L = 30 m;
+    for the higher ones, whose modes carry ~1e-6 of the load and less, the gap is narrow).
 
     Raises
     ------
@@ -361,23 +397,25 @@ def relative_equilibrium(
     branch was followed down to its fold).
     """
     q0, lam0 = beam.q_stress_free, np.zeros(beam.n_c)
-    speeds, shares, modes = _critical_modes(beam)
-    if not shares.any():
+    speeds, _, modes, in_plane = _critical_modes(beam)
+    below = np.flatnonzero(in_plane & (speeds <= omega))
+    if below.size == 0:
         return _continue(beam, (0.0, q0, lam0), omega, tolerance, max_iterations)
-    k = int(np.argmax(shares))
-    critical, mode = speeds[k], modes[:, k]
-    if omega < critical:
-        return _continue(beam, (0.0, q0, lam0), omega, tolerance, max_iterations)
-    start, its = omega, 0
-    for _ in range(MAX_START_MOVES):
+    low, mode = speeds[below[-1]], modes[:, below[-1]]
+    above = speeds[in_plane & (speeds > omega)]
+    high = above[0] if above.size else math.inf
+    its, solved = 0, None
+    for start in _start_speeds(omega, low, high):
         solved, used = _newton(beam, q0, lam0, start, tolerance, max_iterations)
         its += used
         if solved is not None and mode_stiffness(beam, *solved, start, mode) < 0.0:
             break
-        start = critical + 2.0 * (start - critical)
-    else:
+        solved = None
+    if solved is None:
         raise EquilibriumError(
-            omega, f"Newton from the stress-free state failed up to Ω = {start:.6g} rad/s"
+            omega,
+            f"Newton from the stress-free state found no small-deflection relative "
+            f"equilibrium between the critical speeds {low:.6g} and {high:.6g} rad/s",
         )
     try:
         q, lam, rest = _continue(beam, (start, *solved), omega, tolerance, max_iterations, mode)
@@ -385,11 +423,19 @@ def relative_equilibrium(
         raise EquilibriumError(
             omega,
             f"no small-deflection relative equilibrium at Ω = {omega:.6g} rad/s: the branch "
-            f"opposite the initial curvature folds back at Ω_f ≈ {error.reached:.6g} rad/s, "
-            f"above the critical speed Ω_c = {critical:.6g} rad/s of the arc's plane",
+            f"opposite the initial curvature's share in the mode of the critical speed "
+            f"{low:.6g} rad/s folds back at Ω_f ≈ {error.reached:.6g} rad/s",
             reached=error.reached,
         ) from error
     return q, lam, its + rest
+
+
+def _start_speeds(omega: float, low: float, high: float) -> list[float]:
+    """Start speeds for Newton from the stress-free state in (low, high), Ω first."""
+    if math.isinf(high):
+        return [low + 2.0**k * (omega - low) for k in range(MAX_START_MOVES)]
+    middle = math.sqrt(low * high)
+    return [middle**t * omega ** (1.0 - t) for t in START_FRACTIONS]
 
 
 def linearise(scenario: Scenario, omega: float) -> Linearisation:

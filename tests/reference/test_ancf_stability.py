@@ -22,6 +22,7 @@ from reference.stability import (
     critical_speeds,
     linearise,
     operators,
+    plane_reflection,
     reduced_eigenvalues,
     relative_equilibrium,
     rotating_residual,
@@ -158,6 +159,51 @@ def test_no_small_deflection_equilibrium_just_above_the_critical_speed():
         return np.abs(eigvalsh(Z.T @ (ops.stiffness @ Z), Z.T @ (ops.mass @ Z))).min()
 
     assert smallest(1.004 * fold) / smallest(1.001 * fold) == pytest.approx(2.0, rel=0.1)
+
+
+@pytest.mark.parametrize("plane", ["u", "w"])
+def test_the_arc_plane_reflection_is_a_symmetry_of_the_stress_free_arc(plane):
+    """T q₀ = q₀ and T commutes with M and the rotating-frame stiffness at the stress-free
+    arc, so the modes split into in-plane ones (loaded by the arc's centrifugal force) and
+    out-of-plane ones (not loaded: their shares are round-off)."""
+    scenario = _scenario("none", 4, f'deviation.plane="{plane}"')
+    beam, _ = build_beam(scenario)
+    T = plane_reflection(beam).toarray()
+    q0 = beam.q_stress_free
+    assert np.allclose(T @ q0, q0, rtol=0.0, atol=1e-14 * beam.length)
+    ops = operators(beam, q0, np.zeros(beam.n_c), 0.3)
+    for A in (ops.mass.toarray(), ops.stiffness.toarray()):
+        assert np.abs(T @ A @ T - A).max() < 1e-12 * np.abs(A).max()
+    speeds, shares = critical_speeds(beam)
+    parity = np.array([v @ (beam.M @ (T @ v)) for v in _modes(beam).T])
+    assert np.allclose(np.abs(parity), 1.0)
+    assert shares[parity < 0].max() < 1e-15
+    # the arc's plane contains the bending direction: u (X, EI_x) or w (Z, EI_z)
+    straight = scenario.replace(deviation=type(scenario.deviation)(kind="none"))
+    w_x, w_z = _first_bending(straight)
+    assert abs(speeds[parity > 0][0] / (w_x if plane == "u" else w_z) - 1.0) < 0.05
+
+
+def _modes(beam) -> np.ndarray:
+    """The critical modes, M-normalised columns (as relative_equilibrium classifies them)."""
+    from reference.stability import _critical_modes
+
+    phi = _critical_modes(beam)[2]
+    return phi / np.sqrt(np.einsum("ik,ik->k", phi, beam.M @ phi))
+
+
+def test_critical_speeds_of_the_straight_tether_are_its_bending_frequencies():
+    """K − Ω² M P singular: for the straight tether the first critical speed of each plane is
+    its first bending frequency up to the rotary inertia (of relative size
+    J_c/(m L²) ≈ 1e-5, measured 1e-5), and a straight tether takes no centrifugal load."""
+    scenario = _scenario("none", 8, 'deviation.kind="none"')
+    beam, _ = build_beam(scenario)
+    speeds, shares = critical_speeds(beam)
+    assert np.all(shares == 0.0)
+    assert plane_reflection(beam) is None
+    w_x, w_z = _first_bending(scenario)
+    assert abs(speeds[0] / w_z - 1.0) < 1e-4
+    assert abs(speeds[1] / w_x - 1.0) < 1e-4
 
 
 # -- the linear operator -------------------------------------------------------------------
