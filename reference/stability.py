@@ -41,7 +41,11 @@ moved away from Ω_c until it is; then continuation down to Ω keeping that sign
 geometric nonlinearity makes this an imperfect pitchfork: the branch opposite the curvature
 folds back at some Ω_f > Ω_c, where that stiffness vanishes (0.0446 rad/s for 8 elements,
 L = 30 m, Ω_c = 0.0366 rad/s, with the contactor 10.7 m off the axis); between Ω_c and Ω_f
-only large-deflection equilibria exist, and :func:`linearise` reports the fold instead.
+only large-deflection equilibria exist, and :func:`linearise` reports the fold instead. The
+same holds, in narrow intervals, at every higher critical speed of a mode in the arc's plane
+(:func:`plane_reflection` tells them from the out-of-plane ones, which take no load): the
+equilibrium between two of them is reached from inside their interval
+(:func:`relative_equilibrium`).
 
 Eigenvalues. The reduced first-order form spans many decades (Kelvin–Voigt puts the highest
 axial modes at λ ≈ −βω² ~ −1e9 1/s), so the small eigenvalues are taken from its inverse
