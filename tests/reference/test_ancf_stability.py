@@ -283,17 +283,22 @@ def test_zero_spin_kelvin_voigt_gives_ratio_beta_omega_over_two_on_every_mode():
 
 # -- spinning: gyroscopic stability, the band, the internal-damping instability --------------
 def test_undamped_tether_is_stable_above_both_critical_speeds_and_unstable_between():
+    """Gyroscopic stabilisation outside the bands, and a real divergence (co-rotating frame)
+    inside the band between the k-th critical speeds of the two planes, at the rate of the
+    two-mode rotor of the k-th modes (same shape in both planes, so the Coriolis coupling to
+    other orders vanishes but for the rotary inertia, J_c/(m L²) ≈ 1e-5 for k = 1 and growing
+    with k: measured 5e-5 and 7e-4 for k = 1, 2)."""
     scenario = _scenario("none", 8, 'deviation.kind="none"')
-    w_x, w_z = _first_bending(scenario)
     for omega in (0.02, 0.1, 0.3, 1.0):
         ev = linearise(scenario, omega).eigenvalues
         assert abs(ev[0].real) < _bandwidth(ev), omega
-    band = 0.5 * (w_x + w_z)
-    ev = linearise(scenario, band).eigenvalues
-    # a real divergence in the co-rotating frame, at the two-mode rotor's rate: that model
-    # neglects the rotary inertia (J_c/(m L²) ≈ 1e-5; the measured difference is 5e-5)
-    assert ev[0].imag == 0.0
-    assert abs(ev[0].real / _two_mode_growth(band, w_x, w_z, 0.0) - 1.0) < 1e-3
+    modes = natural_frequencies(scenario)
+    for k, tolerance in ((0, 1e-3), (1, 1e-2)):
+        w_x, w_z = ([m["omega"] for m in modes if m["kind"] == kind][k] for kind in KINDS)
+        band = 0.5 * (w_x + w_z)
+        ev = linearise(scenario, band).eigenvalues
+        assert ev[0].imag == 0.0
+        assert abs(ev[0].real / _two_mode_growth(band, w_x, w_z, 0.0) - 1.0) < tolerance
 
 
 @pytest.mark.parametrize("omega", [0.02, 0.05, 0.1, 0.3])
