@@ -36,9 +36,9 @@ EPS = np.finfo(float).eps
 KINDS = ("bending-x", "bending-z")
 
 
-def _scenario(law: str, elements: int = 8, *extra: str):
+def _scenario(law: str, elements: int = 8, *extra: str, name: str = "set30-super-n6"):
     return with_overrides(
-        load_scenario("set30-super-n6"),
+        load_scenario(name),
         ['model="ancf"', f'damping.law="{law}"', f"ancf.elements={elements}", *extra],
     )
 
@@ -138,6 +138,19 @@ def test_equilibrium_lies_on_the_small_deflection_branch(omega, side):
     Z = null_space(ops.constraint_jacobian.toarray())
     w2 = eigvalsh(Z.T @ (ops.stiffness @ Z), Z.T @ (ops.mass @ Z))
     assert np.sum(w2 < 0.0) == np.sum(speeds < omega)
+
+
+def test_equilibrium_between_higher_critical_speeds_is_one_branch():
+    """L = 100 m crosses several critical speeds of the arc's plane below 0.4 rad/s; between
+    two of them (16 elements: 0.357 and 0.609 rad/s) the equilibria found at 0.38 and 0.42
+    (each from inside the interval) lie on one branch: continuation from one reaches the
+    other."""
+    from reference.stability import _continue
+
+    beam, _ = build_beam(_scenario("none", 16, name="set100-op-n15"))
+    a, b = (relative_equilibrium(beam, w, tolerance=1e-11, max_iterations=30) for w in (0.38, 0.42))
+    q, _, _ = _continue(beam, (0.42, b[0], b[1]), 0.38, 1e-11, 30)
+    assert np.abs(q - a[0]).max() < 1e-8 * beam.length
 
 
 @pytest.mark.slow
