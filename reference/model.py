@@ -1,5 +1,6 @@
 """The ANCF reference model of the SET, built from a :class:`settether.scenario.Scenario`
-(MODEL.md §7): :func:`natural_frequencies` and :func:`run` (the CLI's ``--model ancf``).
+(MODEL.md §7): :func:`natural_frequencies`, :func:`damped_frequencies` and :func:`run` (the
+CLI's ``--model ancf``).
 
 Shared with ``settether``: the scenario (parameters) and the results format only.
 """
@@ -16,14 +17,23 @@ from typing import Any
 import numpy as np
 
 from reference.ancf import Quadrature, SectionInertia, SectionStiffness
+from reference.damped import beam_damped_modes
 from reference.genalpha import NewtonError, Parameters, advance, initial_state
 from reference.modes import beam_modes
 from reference.tether import Beam, Drive, TipBody, arc_coordinates, straight_coordinates
 from settether import analytic
+from settether.modal import DampedRoots
 from settether.results import Recorder, RunResult
 from settether.scenario import Scenario
 
-__all__ = ["AncfOptions", "build_beam", "kelvin_voigt_time", "natural_frequencies", "run"]
+__all__ = [
+    "AncfOptions",
+    "build_beam",
+    "damped_frequencies",
+    "kelvin_voigt_time",
+    "natural_frequencies",
+    "run",
+]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,6 +116,20 @@ def natural_frequencies(
     straight = scenario.replace(deviation=type(scenario.deviation)(kind="none"))
     beam, _ = build_beam(straight, options, damped=False)
     return [{k: m[k] for k in ("kind", "index", "omega")} for m in beam_modes(beam)]
+
+
+def damped_frequencies(
+    scenario: Scenario, options: AncfOptions = AncfOptions()
+) -> list[tuple[dict[str, Any], DampedRoots]]:
+    """The modes of :func:`natural_frequencies` (dicts ``kind``, ``index``, ``omega``) with
+    their roots under the scenario's damping law ('kelvin-voigt' or 'none'; 'modal' raises
+    ValueError, see :func:`kelvin_voigt_time`), ascending in the undamped ω."""
+    straight = scenario.replace(deviation=type(scenario.deviation)(kind="none"))
+    beam, _ = build_beam(straight, options)
+    return [
+        ({k: m[k] for k in ("kind", "index", "omega")}, roots)
+        for m, roots in beam_damped_modes(beam)
+    ]
 
 
 @dataclass

@@ -10,6 +10,8 @@
     result.summary()["contactor_max_abs"]
     for row in api.modes(scenario):                        # linear frequencies vs analytic
         print(row.kind, row.index, row.omega, row.omega_analytic)
+    for row in api.damped_modes(scenario):                 # with the damping law
+        print(row.kind, row.index, row.damping_ratio, row.omega_damped)
 
 Both models are reachable: ``model="ffrf"`` (the natural-coordinate substructures, default) or
 ``model="ancf"`` (the independent reference); ``None`` takes the scenario's ``model`` field.
@@ -28,8 +30,11 @@ from settether.results import RunResult, load_result
 from settether.scenario import Scenario, builtin_names, load_scenario, with_overrides
 
 __all__ = [
+    "DampedModeRow",
     "ModeRow",
     "builtin_names",
+    "damped_modes",
+    "damped_modes_document",
     "for_modes",
     "load",
     "load_result",
@@ -124,21 +129,30 @@ def modes(scenario: Scenario, *, model: str | None = None) -> list[ModeRow]:
     if scenario.model == "ffrf":
         from settether.model.linear import natural_modes
 
-        found = [(m.kind, m.index, m.omega) for m in natural_modes(scenario)]
+        found = [(m.kind, m.index, m.omega, None) for m in natural_modes(scenario)]
     else:
         from reference.model import natural_frequencies
 
         found = [
-            (m["kind"], int(m["index"]), float(m["omega"])) for m in natural_frequencies(scenario)
+            (m["kind"], int(m["index"]), float(m["omega"]), None)
+            for m in natural_frequencies(scenario)
         ]
+    return [
+        ModeRow(kind=kind, index=index, omega=omega, omega_analytic=exact)
+        for kind, index, omega, exact, _ in _lowest_per_kind(scenario, found)
+    ]
+
+
+def _lowest_per_kind(
+    scenario: Scenario, found: list[tuple[str, int, float, Any]]
+) -> list[tuple[str, int, float, float, Any]]:
+    """(kind, index, ω, ω_analytic, extra) of the :data:`MODES_PER_KIND` lowest modes of each
+    kind among ``found`` (kind, index, ω, extra)."""
     rows = []
     for kind, count in MODES_PER_KIND.items():
-        mine = sorted((index, omega) for k, index, omega in found if k == kind)[:count]
+        mine = sorted((m for m in found if m[0] == kind), key=lambda m: m[1])[:count]
         exact = tether_frequencies(scenario, kind, len(mine)) if mine else []
-        rows.extend(
-            ModeRow(kind=kind, index=index, omega=omega, omega_analytic=float(w))
-            for (index, omega), w in zip(mine, exact, strict=True)
-        )
+        rows.extend((*m[:3], float(w), m[3]) for m, w in zip(mine, exact, strict=True))
     return rows
 
 
@@ -151,5 +165,77 @@ def modes_document(scenario: Scenario, *, model: str | None = None) -> dict[str,
         "modes": [
             {"kind": r.kind, "index": r.index, "omega": r.omega, "omega_analytic": r.omega_analytic}
             for r in modes(scenario)
+        ],
+    }
+
+
+@dataclass(frozen=True, kw_only=True)
+class DampedModeRow(ModeRow):
+    """One linear mode with the scenario's damping law: its undamped frequency beside the
+    analytic value, and its damped eigenvalues (:mod:`settether.modal`)."""
+
+    #: ζ = −Re λ/|λ| (overdamped: −(λ₁ + λ₂)/(2√(λ₁λ₂)) ≥ 1), dimensionless
+    damping_ratio: float
+    #: Im λ, the damped frequency, rad/s (0 when overdamped)
+    omega_damped: float
+    #: the mode's two eigenvalues λ₁, λ₂, 1/s
+    eigenvalues: tuple[complex, complex]
+
+
+def damped_modes(scenario: Scenario, *, model: str | None = None) -> list[DampedModeRow]:
+    """The lowest linear modes (as :func:`modes`) of the linearisation about the straight,
+    unspun, unstressed state with ``scenario``'s damping law: damping ratio and damped frequency.
+
+    Raises :class:`~settether.scenario.ScenarioError` for a damping law the model lacks (the
+    ANCF reference has no ``modal`` law).
+    """
+    scenario = select_model(scenario, model)
+    if scenario.model == "ffrf":
+        from settether.model.damped import damped_modes as ffrf_damped_modes
+
+        found = [
+            (d.mode.kind, d.mode.index, d.mode.omega, d.roots) for d in ffrf_damped_modes(scenario)
+        ]
+    else:
+        from reference.model import damped_frequencies
+
+        found = [
+            (m["kind"], int(m["index"]), float(m["omega"]), roots)
+            for m, roots in damped_frequencies(scenario)
+        ]
+    return [
+        DampedModeRow(
+            kind=kind,
+            index=index,
+            omega=omega,
+            omega_analytic=exact,
+            damping_ratio=roots.damping_ratio,
+            omega_damped=roots.omega_damped,
+            eigenvalues=roots.roots,
+        )  # fmt: skip
+        for kind, index, omega, exact, roots in _lowest_per_kind(scenario, found)
+    ]
+
+
+def damped_modes_document(scenario: Scenario, *, model: str | None = None) -> dict[str, Any]:
+    """The ``settether modes --damped --json`` object: {"scenario", "model", "damping",
+    "modes": [...]}, each mode as in :func:`modes_document` with ``damping_ratio``,
+    ``omega_damped`` (rad/s) and ``eigenvalues`` ([[Re, Im], [Re, Im]], 1/s)."""
+    scenario = select_model(scenario, model)
+    return {
+        "scenario": scenario.name,
+        "model": scenario.model,
+        "damping": scenario.damping.law,
+        "modes": [
+            {
+                "kind": r.kind,
+                "index": r.index,
+                "omega": r.omega,
+                "omega_analytic": r.omega_analytic,
+                "damping_ratio": r.damping_ratio,
+                "omega_damped": r.omega_damped,
+                "eigenvalues": [[lam.real, lam.imag] for lam in r.eigenvalues],
+            }  # fmt: skip
+            for r in damped_modes(scenario)
         ],
     }

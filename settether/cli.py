@@ -4,7 +4,7 @@
 
     settether run [SCENARIO] [--model ffrf|ancf] [--t-end T] [--dt DT] [--out DIR]
                   [--set key=value ...]
-    settether modes [SCENARIO] [--model ffrf|ancf] [--json]
+    settether modes [SCENARIO] [--model ffrf|ancf] [--damped] [--json]
     settether scenarios
     settether derive [SCENARIO] [--set key=value ...] [--force] [--json]
     settether verify [--level quick|full] [--json]
@@ -94,6 +94,10 @@ def _parser() -> argparse.ArgumentParser:
     modes = commands.add_parser("modes", help="linear natural frequencies vs analytic")
     scenario_arguments(modes)
     modes.add_argument("--json", action="store_true", help="print one JSON object")
+    modes.add_argument(
+        "--damped", action="store_true",
+        help="complex eigenvalues with the scenario's damping law (ratio, damped frequency)",
+    )  # fmt: skip
 
     commands.add_parser("scenarios", help="list the built-in scenarios")
 
@@ -187,6 +191,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _modes(args: argparse.Namespace) -> int:
+    if args.damped:
+        return _damped_modes(args)
     scenario = api.for_modes(api.load(args.scenario, args.overrides), args.model)
     if args.json:
         print(json.dumps(api.modes_document(scenario), indent=2))
@@ -197,6 +203,21 @@ def _modes(args: argparse.Namespace) -> int:
         print(
             f"{row.kind:<10} {row.index:>5} {row.omega:>14.8g} {row.omega_analytic:>14.8g} "
             f"{row.relative_error:>11.2e}"
+        )
+    return EXIT_OK
+
+
+def _damped_modes(args: argparse.Namespace) -> int:
+    scenario = api.select_model(api.load(args.scenario, args.overrides), args.model)
+    if args.json:
+        print(json.dumps(api.damped_modes_document(scenario), indent=2))
+        return EXIT_OK
+    print(f"{scenario.name} ({scenario.model}, damping {scenario.damping.law}): damped modes")
+    print(f"{'kind':<10} {'index':>5} {'omega':>14} {'ratio':>12} {'omega_damped':>14}")
+    for row in api.damped_modes(scenario):
+        print(
+            f"{row.kind:<10} {row.index:>5} {row.omega:>14.8g} {row.damping_ratio:>12.6g} "
+            f"{row.omega_damped:>14.8g}"
         )
     return EXIT_OK
 

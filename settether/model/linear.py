@@ -2,13 +2,13 @@
 
 MODEL.md §5–6 (the paper's Table I). At q_s (straight sections along +Y, a = 0, q̇ = 0, θ = 0)
 the tangent stiffness is K = −∂Q/∂q (the elastic part: the quadratic-velocity Jacobian
-vanishes at rest, and λ = 0 removes the constraint-curvature term), M = M(q_s). With N an
-orthonormal basis of the null space of Φ_q(q_s) (the driven root included), the modes solve
+vanishes at rest, and λ = 0 removes the constraint-curvature term), M = M(q_s), and the
+damping matrix C = −∂Q/∂q̇ (:func:`linearise`; :mod:`settether.model.damped` uses it). With N
+an orthonormal basis of the null space of Φ_q(q_s) (the driven root included), the modes solve
 
-    Nᵀ M N v = μ Nᵀ K N v,    ω = 1/√μ,
+    Nᵀ M N v = μ Nᵀ K N v,    ω = 1/√μ
 
-posed this way round because NᵀKN is positive definite while NᵀMN is singular without the
-sections' rotary inertia (μ = 0: massless directions, dropped).
+(:func:`settether.modal.constrained_modes`; massless directions, μ = 0, dropped).
 
 Each mode is classified by where its strain energy sits (K is block diagonal in the groups of
 docs/coordinates.md): bending-x (η₁, η₄, ξ_u: EI_x, deflection along u), bending-z (η₂, η₅,
@@ -22,14 +22,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg
 
+from settether.modal import constrained_modes
 from settether.model.layout import KINDS, amplitude_groups
 from settether.model.run import build_system
+from settether.model.system import TetherSystem
 from settether.scenario import Scenario
 
-__all__ = ["KINDS", "Mode", "natural_modes"]
-
-#: fraction of μ_max below which a direction counts as massless
-_MASSLESS = 1e-12
+__all__ = ["KINDS", "Linearisation", "Mode", "linearise", "natural_modes"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -48,35 +47,59 @@ class Mode:
     energy_fractions: dict[str, float]
 
 
-def natural_modes(scenario: Scenario, *, kernels=None) -> list[Mode]:
-    """All finite-frequency modes of the linearised model of ``scenario``, by increasing ω.
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Linearisation:
+    """The model linearised about the straight, unspun, unstressed state q_s (q̇ = 0, λ = 0)."""
 
-    The deviation, drag and damping of the scenario do not enter (straight, unstressed,
-    undamped linearisation).
-    """
+    #: the tether system (layout, kernels)
+    system: TetherSystem
+    #: M(q_s), (n_q, n_q)
+    mass: np.ndarray
+    #: C = −∂Q/∂q̇ at (q_s, 0): the damping law's matrix (the quadratic-velocity part vanishes
+    #: at rest), (n_q, n_q)
+    damping: np.ndarray
+    #: K = −∂Q/∂q at (q_s, 0), symmetrised, (n_q, n_q)
+    stiffness: np.ndarray
+    #: orthonormal basis of the null space of Φ_q(q_s), (n_q, n_q − rank Φ_q)
+    null_space: np.ndarray
+
+
+def linearise(scenario: Scenario, *, kernels=None) -> Linearisation:
+    """The linearisation of ``scenario``'s model about the straight, unstressed state, with the
+    scenario's damping law; its deviation and drag do not enter."""
     straight = scenario.replace(
         deviation=replace(scenario.deviation, kind="none"),
         drag=replace(scenario.drag, enabled=False),
     )
     system, q = build_system(straight, kernels)
-    lay, kernels = system.layout, system.kernels
     zero = np.zeros_like(q)
-    M = system.mass(q).toarray()
-    dQ_dq, _ = system.force_jacobians(q, zero, 0.0)
+    dQ_dq, dQ_dqd = system.force_jacobians(q, zero, 0.0)
     K = -dQ_dq.toarray()
-    K = 0.5 * (K + K.T)
-    N = scipy.linalg.null_space(system.constraint_jacobian(q, 0.0).toarray())
-    mu, V = scipy.linalg.eigh(N.T @ M @ N, N.T @ K @ N)
-    keep = mu > _MASSLESS * mu.max()
-    mu, V = mu[keep], V[:, keep]
-    order = np.argsort(-mu)
+    return Linearisation(
+        system=system,
+        mass=system.mass(q).toarray(),
+        damping=-dQ_dqd.toarray(),
+        stiffness=0.5 * (K + K.T),
+        null_space=scipy.linalg.null_space(system.constraint_jacobian(q, 0.0).toarray()),
+    )
+
+
+def natural_modes(
+    scenario: Scenario, *, kernels=None, linearisation: Linearisation | None = None
+) -> list[Mode]:
+    """All finite-frequency modes of the linearised model of ``scenario``, by increasing ω.
+
+    The deviation, drag and damping of the scenario do not enter (straight, unstressed,
+    undamped linearisation). ``linearisation``: :func:`linearise` of ``scenario``, if at hand.
+    """
+    lin = linearisation or linearise(scenario, kernels=kernels)
+    lay, kernels = lin.system.layout, lin.system.kernels
+    omegas, shapes = constrained_modes(lin.mass, lin.stiffness, lin.null_space)
     groups = amplitude_groups(kernels.config.modes)
     stiffness = kernels.data.stiffness
     counters = dict.fromkeys(KINDS, 0)
     modes = []
-    for j in order:
-        shape = N @ V[:, j]
-        shape /= np.sqrt(shape @ M @ shape)
+    for omega, shape in zip(omegas, shapes.T, strict=True):
         amplitudes = lay.amplitude_matrix(shape)  # (n, n_a)
         energy = {
             kind: float(np.einsum("ia,ab,ib->", amplitudes[:, g], stiffness[np.ix_(g, g)],
@@ -91,7 +114,7 @@ def natural_modes(scenario: Scenario, *, kernels=None) -> list[Mode]:
             Mode(
                 kind=kind,
                 index=counters[kind],
-                omega=float(1.0 / np.sqrt(mu[j])),
+                omega=float(omega),
                 shape=shape,
                 energy_fractions=fractions,
             )
