@@ -43,6 +43,7 @@ __all__ = [
     "run",
     "save_plots",
     "select_model",
+    "whirl",
 ]
 
 #: modes listed per kind by :func:`modes`
@@ -239,3 +240,12 @@ def damped_modes_document(scenario: Scenario, *, model: str | None = None) -> di
             for r in damped_modes(scenario)
         ],
     }
+
+
+def whirl(run: RunResult | str | Path, window: tuple[float, float] | None = None) -> dict[str, Any]:
+    """The ``whirl`` entry of a run's ``summary.json`` (a :class:`RunResult` or a run
+    directory of either model): growth rate (1/s), window [t0, t1] (s, default the second
+    half), forward and backward amplitudes (m); see :func:`settether.whirl.whirl_of`."""
+    from settether.whirl import whirl_of
+
+    return whirl_of(run, window).as_dict()

@@ -165,7 +165,10 @@ class RunResult:
         return float(np.max(np.abs(self.energy_balance_residual))) / scale
 
     def summary(self) -> dict[str, Any]:
-        """The scalar summary written to ``summary.json`` (a stable interface)."""
+        """The scalar summary written to ``summary.json`` (a stable interface); ``whirl``:
+        growth rate and forward/backward parts over the second half (:mod:`settether.whirl`)."""
+        from settether.whirl import whirl_of
+
         pos = self.contactor_position
         axes = ("x", "y", "z")
         empty = len(self.time) == 0
@@ -190,6 +193,7 @@ class RunResult:
                 math.nan if empty else float(np.max(self.constraint_residual))
             ),
             "energy_balance_error": self.energy_balance_error,
+            "whirl": whirl_of(self).as_dict(),
             "statistics": dict(self.statistics),
         }
 
