@@ -18,7 +18,9 @@ whirl at ω = Ω.
   :data:`FIT_PERIODS`), z(t) ≈ a_f e^{s_f (t − t1)} + a_b e^{s_b (t − t1)} + c with
   Im s_f < 0 < Im s_b, fitted by variable projection (the exponents by nonlinear least
   squares, started from the strongest negative- and positive-frequency lines of the
-  zero-padded spectrum; a_f, a_b, c by linear least squares).
+  zero-padded spectrum; a_f, a_b, c by linear least squares). A whirl e-folds at most once
+  per revolution (|Re s| ≤ Ω/2π; linear growth ≈ ζ₁(Ω − ω₁) ≪ Ω): a fitted rate at that bound
+  is named in ``reason``.
   The amplitudes at the window's end are |a_f| and |a_b| (m).
 """
 
@@ -173,6 +175,15 @@ def whirl_of(result: RunResult | str | Path, window: tuple[float, float] | None 
         )
     else:
         parts = whirl_parts(t[inside], z[inside], omega, t_ref=t1)
+        for sense, s in (
+            ("forward", parts.forward_exponent),
+            ("backward", parts.backward_exponent),
+        ):
+            if abs(s.real) >= (1.0 - 1e-3) * omega / (2.0 * math.pi):
+                reasons.append(
+                    f"the {sense} part's rate {s.real:.3g} 1/s sits at its bound ±Ω/2π: that "
+                    "part is not one exponential whirl (its amplitude is a fit, not a line)"
+                )
     return Whirl(
         growth_rate=growth,
         reason="; ".join(reasons),
@@ -253,9 +264,14 @@ def whirl_parts(t: np.ndarray, z: np.ndarray, omega: float, *, t_ref: float) -> 
 
     # rates and frequencies in units of Ω; frequencies kept non-negative (the sense)
     start = np.array([0.0, w_forward / scale, 0.0, w_backward / scale])
-    lower = np.array([-np.inf, slowest, -np.inf, slowest])
+    # a whirl e-folds over a revolution at most (linear growth ≈ ζ₁(Ω − ω₁) ≪ Ω): a faster
+    # trial rate only chases a feature at the fit's end
+    fastest = 1.0 / (2.0 * np.pi) * omega / scale
+    lower = np.array([-fastest, slowest, -fastest, slowest])
+    upper = np.array([fastest, np.inf, fastest, np.inf])
+    start = np.clip(start, lower * (1 - 1e-6), upper * (1 - 1e-6))
     start = np.maximum(start, lower * (1 + 1e-6))
-    fit = least_squares(residual, start, bounds=(lower, np.inf), x_scale=1.0, method="trf")
+    fit = least_squares(residual, start, bounds=(lower, upper), x_scale=1.0, method="trf")
     A = design(fit.x)
     coef, *_ = np.linalg.lstsq(A, z, rcond=None)
     s_f, s_b = exponents(fit.x)
