@@ -9,8 +9,9 @@ z ∝ e^{+iωt}; the spin-synchronous deformation of the steadily spinning tethe
 whirl at ω = Ω.
 
 - Growth rate: the window [t0, t1] (default the second half of the stored run) is cut, from
-  t1 backwards, into whole revolutions 2π/Ω of the final spin rate Ω; the peak of r in each
-  gives (t_k, r_k), and σ is the least-squares slope of ln r_k against t_k (1/s). Not
+  t1 backwards, into whole revolutions 2π/Ω of the final spin rate Ω (``spin.omega_final``);
+  the peak of r in each gives (t_k, r_k), and σ is the least-squares slope of ln r_k against
+  t_k (1/s). Not
   meaningful, hence None with a reason: no spin (no revolution to define the windows), fewer
   than :data:`MIN_WINDOWS` revolutions in the window, windows sampled too coarsely
   (:data:`MIN_SAMPLES`), or a zero peak.
@@ -136,9 +137,11 @@ def whirl_of(result: RunResult | str | Path, window: tuple[float, float] | None 
         raise ValueError(
             f"whirl window [{t0}, {t1}] s is not inside the stored run [{t[0]}, {t[-1]}] s"
         )
-    omega = abs(result.scenario.spin.rate(t1))
+    omega = result.scenario.spin.omega_final
     if omega == 0.0:
-        return _none("no spin at the window's end: no revolution, no whirl sense", (t0, t1), None)
+        return _none(
+            "no spin (spin.omega_final = 0): no revolution, no whirl sense", (t0, t1), None
+        )
     revolution = 2.0 * math.pi / omega
     count = int(math.floor((t1 - t0) / revolution + 1e-9))
     step = float(np.median(np.diff(t)))
