@@ -8,7 +8,9 @@ from pathlib import Path
 
 import reference.model
 
-ALLOWED = {"settether.scenario", "settether.results", "settether.analytic"}
+#: parameters, the results format, the closed forms, and the linear algebra of modes on given
+#: matrices (settether.modal: no model code, it sees only M, C, K and a null-space basis)
+ALLOWED = {"settether.scenario", "settether.results", "settether.analytic", "settether.modal"}
 
 
 def _imports(path: Path) -> set[str]:
