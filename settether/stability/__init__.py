@@ -1,0 +1,10 @@
+"""Linear stability of the steady spin (MODEL.md §8, issue 8).
+
+- :mod:`~settether.stability.rotating`: relative equilibria and their constant-coefficient
+  linearisation in the co-rotating frame, for any constrained system of global 3-vector blocks;
+- :mod:`~settether.stability.ffrf`: the natural-coordinate tether on that layer
+  (``linearise(scenario, omega)``);
+- :mod:`~settether.stability.spectrum`: model-independent: eigenvalues to growth rates,
+  frequencies and the stability result of a sweep in Ω;
+- :mod:`~settether.stability.figures`: the Campbell diagram and the stability chart.
+"""

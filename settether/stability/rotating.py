@@ -1,0 +1,294 @@
+"""Relative equilibria of a constrained system spinning about a fixed axis, and their
+linearisation in the co-rotating frame (MODEL.md §8).
+
+The layer knows no tether: it takes any :class:`~settether.integrator.system.ConstrainedSystem`
+whose coordinates are global 3-vector blocks (points, unit vectors) and scalars (modal
+amplitudes), and whose driven part is a constraint that, at t = 0, holds the driven body at
+its reference orientation. One rotation R(Ωt) about the spin axis applied to every 3-vector
+block (scalars do not rotate) is the co-rotating frame:
+
+    q = R q̃,   q̇ = R (q̃̇ + Ω̂ q̃),   q̈ = R (q̃̈ + 2 Ω̂ q̃̇ + Ω̂² q̃),
+
+Ω̂ the blockwise skew matrix of the spin vector Ω e (zero on the scalars). If the system is
+objective, M(R q̃) = R M(q̃) Rᵀ and Q(R q̃, R v) = R Q(q̃, v) (the tests prove it for the
+tether), premultiplying the equations of motion (paper eq. 23) by Rᵀ gives the rotating-frame
+equations, autonomous, with the drive a fixed constraint Φ(q̃, 0) = 0:
+
+    F(q̃, q̃̇, q̃̈, λ) = M(q̃) (q̃̈ + 2 Ω̂ q̃̇ + Ω̂² q̃) − Q(q̃, q̃̇ + Ω̂ q̃) + Φ_q(q̃)ᵀ λ = 0.
+
+A relative equilibrium is q̃̇ = q̃̈ = 0: M(q̃) Ω̂² q̃ − Q(q̃, Ω̂ q̃) + Φ_qᵀ λ = 0, Φ(q̃) = 0
+(:func:`relative_equilibrium`, Newton). About it, with δ ∈ null Φ_q (the constraint tangent)
+and the multiplier increment eliminated by the projection Nᵀ (Φ_q N = 0), the linearisation has
+constant coefficients (:func:`linear_operator`):
+
+    M δ̈ + C δ̇ + K δ = −Φ_qᵀ δλ,
+    C = 2 M Ω̂ − ∂Q/∂q̇,
+    K = ∂(M(q) a)/∂q |_{a = Ω̂² q̃} + M Ω̂² − ∂Q/∂q − (∂Q/∂q̇) Ω̂ + Σ_k λ_k ∂²Φ_k/∂q²,
+
+every Jacobian at (q̃, Ω̂ q̃) (the constraint-curvature term kept, MODEL.md §5). Its eigenvalues
+(:func:`constrained_eigenvalues`) are those of the reduced first-order pencil on the constraint
+tangent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from settether.integrator.system import ConstrainedSystem
+
+__all__ = [
+    "EquilibriumError",
+    "LinearOperator",
+    "RelativeEquilibrium",
+    "SpinFrame",
+    "constrained_eigenvalues",
+    "linear_operator",
+    "relative_equilibrium",
+    "rotating_residual",
+]
+
+#: the spin axis of the project (docs/coordinates.md): global Y
+SPIN_AXIS = (0.0, 1.0, 0.0)
+
+#: |β|/‖(α, β)‖ below which a generalized eigenvalue α/β counts as infinite (a massless
+#: direction): a few hundred round-offs
+_INFINITE = 1e-13
+#: a modal scale below this fraction of the largest (a zero-frequency mode) is raised to it
+_SCALE_FLOOR = 1e-13
+
+
+class EquilibriumError(RuntimeError):
+    """Newton found no relative equilibrium (the message says where it stopped and why)."""
+
+
+def skew(vector: np.ndarray) -> np.ndarray:
+    """The 3×3 matrix â with â b = a × b."""
+    x, y, z = vector
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class SpinFrame:
+    """Which coordinates rotate with the frame, and about which axis."""
+
+    #: number of coordinates n_q
+    n_coordinates: int
+    #: indices of the global 3-vector blocks of q, (k, 3): each row one point or direction
+    vector_blocks: np.ndarray
+    #: unit spin axis e, global (3 numbers)
+    axis: tuple[float, float, float] = SPIN_AXIS
+
+    def _blockwise(self, block: np.ndarray, identity_elsewhere: bool) -> sp.csr_matrix:
+        """The (n_q, n_q) matrix with ``block`` (3×3) on every vector block, and the identity
+        (or zero) on the scalars."""
+        blocks = np.asarray(self.vector_blocks)
+        rows = np.repeat(blocks, 3, axis=1).ravel()
+        cols = np.tile(blocks, (1, 3)).ravel()
+        values = np.tile(block.ravel(), blocks.shape[0])
+        if identity_elsewhere:
+            scalars = np.setdiff1d(np.arange(self.n_coordinates), blocks.ravel())
+            rows, cols = np.concatenate([rows, scalars]), np.concatenate([cols, scalars])
+            values = np.concatenate([values, np.ones(scalars.size)])
+        shape = (self.n_coordinates, self.n_coordinates)
+        return sp.csr_matrix((values, (rows, cols)), shape=shape)
+
+    def rotation(self, angle: float) -> sp.csr_matrix:
+        """R(angle): the rotation by ``angle`` (rad, right-handed about the axis) on every
+        vector block, the identity on the scalars (Rodrigues' formula)."""
+        e = skew(np.asarray(self.axis, dtype=float))
+        block = np.eye(3) + np.sin(angle) * e + (1.0 - np.cos(angle)) * e @ e
+        return self._blockwise(block, identity_elsewhere=True)
+
+    def spin_matrix(self, omega: float) -> sp.csr_matrix:
+        """Ω̂: the skew matrix of Ω e on every vector block, zero on the scalars, 1/s
+        (Ṙ = Ω̂ R)."""
+        return self._blockwise(skew(omega * np.asarray(self.axis)), identity_elsewhere=False)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RelativeEquilibrium:
+    """A steady state of the co-rotating frame."""
+
+    #: spin rate Ω, rad/s
+    omega: float
+    #: coordinates q̃ (n_q,)
+    q: np.ndarray
+    #: constraint multipliers λ (n_c,)
+    lam: np.ndarray
+    #: Newton iterations taken
+    iterations: int
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LinearOperator:
+    """M δ̈ + C δ̇ + K δ + Φ_qᵀ δλ = 0, Φ_q δ = 0: the linearisation about a relative
+    equilibrium (module docstring), dense."""
+
+    #: M (n_q, n_q), kg (system units)
+    M: np.ndarray
+    #: C = 2MΩ̂ − ∂Q/∂q̇ (n_q, n_q): Coriolis, gyroscopic and damping, kg/s
+    C: np.ndarray
+    #: K (n_q, n_q): centrifugal, elastic, velocity and constraint-curvature stiffness, N/m
+    K: np.ndarray
+    #: Φ_q (n_c, n_q) at the equilibrium
+    Phi_q: np.ndarray
+
+
+def rotating_residual(
+    system: ConstrainedSystem,
+    frame: SpinFrame,
+    omega: float,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    lam: np.ndarray,
+) -> np.ndarray:
+    """F(q̃, q̃̇, q̃̈, λ) = M(q̃)(q̃̈ + 2Ω̂q̃̇ + Ω̂²q̃) − Q(q̃, q̃̇ + Ω̂q̃, 0) + Φ_q(q̃)ᵀλ, (n_q,):
+    the equations of motion in the co-rotating frame (module docstring), N."""
+    W = frame.spin_matrix(omega)
+    acceleration = qdd + 2.0 * (W @ qd) + W @ (W @ q)
+    return (
+        system.mass(q) @ acceleration
+        - system.forces(q, qd + W @ q, 0.0)
+        + system.constraint_jacobian(q, 0.0).T @ lam
+    )
+
+
+def _equilibrium_jacobian(system, frame, omega, q, lam) -> tuple[sp.spmatrix, sp.spmatrix]:
+    """(∂F/∂q̃ at rest in the frame, Φ_q): the Newton matrix blocks of the statics."""
+    W = frame.spin_matrix(omega)
+    qd = W @ q
+    dQ_dq, dQ_dqd = system.force_jacobians(q, qd, 0.0)
+    K = (
+        _present(system.mass_product_jacobian(q, W @ qd), q.size)
+        + system.mass(q) @ (W @ W)
+        - dQ_dq
+        - dQ_dqd @ W
+        + _present(system.constraint_hessian_product(q, 0.0, lam), q.size)
+    )
+    return sp.csr_matrix(K), sp.csr_matrix(system.constraint_jacobian(q, 0.0))
+
+
+def _present(matrix: sp.spmatrix, n: int) -> sp.spmatrix:
+    """An optional term ("an empty matrix" for none, as the integrator's protocol allows) as a
+    (n, n) matrix."""
+    return matrix if matrix.shape == (n, n) else sp.csr_matrix((n, n))
+
+
+def relative_equilibrium(
+    system: ConstrainedSystem,
+    frame: SpinFrame,
+    omega: float,
+    start: np.ndarray,
+    *,
+    tolerance: float,
+    max_iterations: int = 30,
+    lam_start: np.ndarray | None = None,
+) -> RelativeEquilibrium:
+    """Newton's method on M(q̃)Ω̂²q̃ − Q(q̃, Ω̂q̃) + Φ_qᵀλ = 0, Φ(q̃, 0) = 0 from ``start``.
+
+    Parameters
+    ----------
+    tolerance
+        Converged when the last correction max |Δq̃| is below it (coordinate units, e.g. m)
+        and the constraints are below it too.
+    lam_start
+        Multipliers to start from (default: zero; the equations are linear in λ, so the first
+        step solves for them).
+
+    Raises
+    ------
+    EquilibriumError
+        Not converged within ``max_iterations`` or a singular / non-finite step.
+    """
+    q = np.array(start, dtype=float)
+    n_q = q.size
+    lam = np.zeros(system.n_constraints) if lam_start is None else np.array(lam_start, float)
+    zero = np.zeros(n_q)
+    for iteration in range(1, max_iterations + 1):
+        residual = np.concatenate(
+            [
+                rotating_residual(system, frame, omega, q, zero, zero, lam),
+                system.constraints(q, 0.0),
+            ]
+        )
+        K, Phi_q = _equilibrium_jacobian(system, frame, omega, q, lam)
+        jacobian = sp.bmat([[K, Phi_q.T], [Phi_q, None]], format="csc")
+        try:
+            step = -sp.linalg.spsolve(jacobian, residual)
+        except RuntimeError as error:  # a singular factorisation
+            raise EquilibriumError(
+                f"Ω = {omega:.6g} rad/s: singular Newton matrix at iteration {iteration}"
+            ) from error
+        if not np.all(np.isfinite(step)):
+            raise EquilibriumError(
+                f"Ω = {omega:.6g} rad/s: non-finite Newton step at iteration {iteration} "
+                "(a critical speed: the rotating-frame stiffness is singular)"
+            )
+        q += step[:n_q]
+        lam += step[n_q:]
+        if np.max(np.abs(step[:n_q])) < tolerance:
+            phi = np.max(np.abs(system.constraints(q, 0.0)))
+            if phi < tolerance:
+                return RelativeEquilibrium(omega=omega, q=q, lam=lam, iterations=iteration)
+    raise EquilibriumError(
+        f"Ω = {omega:.6g} rad/s: Newton did not converge in {max_iterations} iterations "
+        f"(last correction {np.max(np.abs(step[:n_q])):.3g}, tolerance {tolerance:.3g})"
+    )
+
+
+def linear_operator(
+    system: ConstrainedSystem, frame: SpinFrame, equilibrium: RelativeEquilibrium
+) -> LinearOperator:
+    """The constant-coefficient linearisation about ``equilibrium`` (module docstring)."""
+    q, omega = equilibrium.q, equilibrium.omega
+    W = frame.spin_matrix(omega)
+    M = system.mass(q)
+    _, dQ_dqd = system.force_jacobians(q, W @ q, 0.0)
+    K, Phi_q = _equilibrium_jacobian(system, frame, omega, q, equilibrium.lam)
+    C = 2.0 * (M @ W) - dQ_dqd
+    return LinearOperator(M=_dense(M), C=_dense(C), K=_dense(K), Phi_q=_dense(Phi_q))
+
+
+def _dense(matrix) -> np.ndarray:
+    return matrix.toarray() if sp.issparse(matrix) else np.asarray(matrix)
+
+
+def constrained_eigenvalues(operator: LinearOperator) -> np.ndarray:
+    """Every finite eigenvalue s of the linearisation on the constraint tangent, 1/s (both
+    members of each conjugate pair).
+
+    With N an orthonormal basis of null Φ_q and δ = N z, the projected system is
+    M_r z̈ + C_r ż + K_r z = 0 (X_r = Nᵀ X N). When M_r is positive definite, z = V y with the
+    undamped modes of its symmetric part, K_s V = M_r V Λ, VᵀM_rV = I, and the first-order
+    state x = [S y, ẏ], S = diag √|Λ_j| (every component scaled by its own frequency), give the
+    standard problem
+
+        [[0, S], [−Vᵀ K_r V S⁻¹, −Vᵀ C_r V]] x = s x,
+
+    whose round-off is ε·ω_max on every eigenvalue (a plain companion pencil loses ε·ω_max²
+    on the real parts: 1e-7 1/s on the tether's axial modes, against 1e-11 here, measured
+    on set30-super-n6 without damping). Otherwise (massless directions, e.g. without the
+    sections' rotary inertia) the pencil [[0, I], [−K_r, −C_r]] x = s [[I, 0], [0, M_r]] x is
+    solved by the QZ algorithm and its infinite eigenvalues (β ≈ 0) are dropped.
+    """
+    N = scipy.linalg.null_space(operator.Phi_q)
+    M, C, K = (N.T @ X @ N for X in (operator.M, operator.C, operator.K))
+    n = M.shape[0]
+    try:
+        lam, V = scipy.linalg.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
+    except scipy.linalg.LinAlgError:  # M_r is not positive definite
+        identity, zero = np.eye(n), np.zeros((n, n))
+        A = np.block([[zero, identity], [-K, -C]])
+        B = np.block([[identity, zero], [zero, M]])
+        alpha, beta = scipy.linalg.eig(A, B, right=False, homogeneous_eigvals=True)
+        finite = np.abs(beta) > _INFINITE * np.hypot(np.abs(alpha), np.abs(beta))
+        return alpha[finite] / beta[finite]
+    scale = np.sqrt(np.abs(lam))
+    scale = np.maximum(scale, _SCALE_FLOOR * max(scale.max(), 1.0))  # a zero-frequency mode
+    A = np.block([[np.zeros((n, n)), np.diag(scale)], [-(V.T @ K @ V) / scale, -(V.T @ C @ V)]])
+    return np.linalg.eigvals(A)

@@ -1,0 +1,192 @@
+"""From linearisations about relative equilibria to the stability result of a sweep in Ω.
+
+Model-independent: a :class:`Linearisation` is what either model's ``linearise(scenario,
+omega)`` returns (the FFRF one, :func:`settether.stability.ffrf.linearise`, and the ANCF
+reference's ``reference.stability.linearise``, which has the same fields). For each spin rate:
+
+- ``growth_rate`` σ = max Re s over every finite eigenvalue s, 1/s (σ > 0: the steady spin is
+  linearly unstable, e-folding time 1/σ);
+- ``frequency`` = |Im s| of that eigenvalue, rad/s, in the co-rotating frame;
+- ``modes``: every eigenvalue with Im s ≥ 0 as (Re s, Im s), sorted by frequency.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+__all__ = [
+    "Failure",
+    "Linearisation",
+    "StabilityPoint",
+    "StabilityResult",
+    "stability_point",
+    "sweep",
+]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Linearisation:
+    """The linearisation of a model about its relative equilibrium at constant spin."""
+
+    #: spin rate Ω, rad/s
+    omega: float
+    #: every finite eigenvalue of the linearisation on the constraint manifold, co-rotating
+    #: frame, both members of each conjugate pair, complex, 1/s
+    eigenvalues: np.ndarray
+    #: the contactor's distance from the spin axis at the relative equilibrium, m
+    tip_offset: float
+    #: the equilibrium coordinates q̃ (co-rotating frame, root at θ = 0)
+    q: np.ndarray
+    #: Newton iterations the equilibrium took (all continuation steps)
+    newton_iterations: int
+
+
+class _LinearisationLike(Protocol):
+    omega: float
+    eigenvalues: np.ndarray
+    tip_offset: float
+    newton_iterations: int
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class StabilityPoint:
+    """The stability of the steady spin at one rate."""
+
+    #: spin rate Ω, rad/s
+    omega: float
+    #: σ = max Re s, 1/s
+    growth_rate: float
+    #: |Im s| of the eigenvalue of largest real part, rad/s (co-rotating frame)
+    frequency: float
+    #: (Re s, Im s) of every eigenvalue with Im s ≥ 0, by increasing Im s, (k, 2), 1/s, rad/s
+    modes: np.ndarray
+    #: contactor distance from the spin axis at the relative equilibrium, m
+    tip_offset: float
+    #: Newton iterations of the equilibrium
+    newton_iterations: int
+    #: wall time of this point (equilibrium, linearisation, eigenvalues), s
+    wall_seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The point's JSON object (``settether stability --json``)."""
+        return {
+            "omega": self.omega,
+            "growth_rate": self.growth_rate,
+            "frequency": self.frequency,
+            "modes": [{"growth_rate": float(r), "frequency": float(f)} for r, f in self.modes],
+            "tip_offset": self.tip_offset,
+            "newton_iterations": self.newton_iterations,
+            "wall_seconds": self.wall_seconds,
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class Failure:
+    """A spin rate at which no relative equilibrium was found."""
+
+    #: spin rate Ω, rad/s
+    omega: float
+    #: why (the equilibrium solver's message)
+    message: str
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class StabilityResult:
+    """The stability of the steady spin over a set of spin rates."""
+
+    #: the scenario's name
+    scenario: str
+    #: "ffrf" | "ancf"
+    model: str
+    #: one point per spin rate that has a relative equilibrium, by increasing Ω
+    points: tuple[StabilityPoint, ...]
+    #: spin rates without one (e.g. at a critical speed), by increasing Ω
+    failures: tuple[Failure, ...] = ()
+    #: whether the sweep was interrupted (Ctrl-C) before its last spin rate
+    interrupted: bool = False
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Ω of the points, rad/s."""
+        return np.array([p.omega for p in self.points])
+
+    @property
+    def growth_rate(self) -> np.ndarray:
+        """σ of the points, 1/s."""
+        return np.array([p.growth_rate for p in self.points])
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"scenario", "model", "points", "failures", "interrupted"}`` (the command line's
+        JSON; scripts rely on the keys of :meth:`StabilityPoint.to_dict`)."""
+        return {
+            "scenario": self.scenario,
+            "model": self.model,
+            "points": [p.to_dict() for p in self.points],
+            "failures": [{"omega": f.omega, "message": f.message} for f in self.failures],
+            "interrupted": self.interrupted,
+        }
+
+
+def stability_point(linearisation: _LinearisationLike, wall_seconds: float = 0.0) -> StabilityPoint:
+    """The growth rate, its frequency and the mode list of one linearisation (module
+    docstring)."""
+    s = np.asarray(linearisation.eigenvalues, dtype=complex)
+    if s.size == 0:
+        raise ValueError(f"Ω = {linearisation.omega:g} rad/s: the linearisation has no eigenvalue")
+    top = s[np.argmax(s.real)]
+    upper = s[s.imag >= 0.0]
+    upper = upper[np.argsort(upper.imag, kind="stable")]
+    return StabilityPoint(
+        omega=float(linearisation.omega),
+        growth_rate=float(top.real),
+        frequency=float(abs(top.imag)),
+        modes=np.column_stack([upper.real, upper.imag]),
+        tip_offset=float(linearisation.tip_offset),
+        newton_iterations=int(linearisation.newton_iterations),
+        wall_seconds=float(wall_seconds),
+    )
+
+
+def sweep(
+    linearise: Callable[[float], _LinearisationLike],
+    omegas: Iterable[float],
+    *,
+    scenario: str,
+    model: str,
+    failure_types: tuple[type[BaseException], ...] = (),
+    on_point: Callable[[StabilityPoint | Failure], None] | None = None,
+) -> StabilityResult:
+    """:func:`stability_point` of ``linearise(Ω)`` for every Ω (ascending).
+
+    An exception of ``failure_types`` (the model's "no relative equilibrium here") makes that
+    Ω a :class:`Failure` and the sweep goes on; anything else propagates. ``on_point`` is
+    called with each point or failure as it is found. A KeyboardInterrupt ends the sweep with
+    the points found so far.
+    """
+    points: list[StabilityPoint] = []
+    failures: list[Failure] = []
+    interrupted = False
+    try:
+        for omega in sorted(float(w) for w in omegas):
+            started = time.perf_counter()
+            try:
+                lin = linearise(omega)
+            except failure_types as error:
+                found: StabilityPoint | Failure = Failure(omega=omega, message=str(error))
+                failures.append(found)
+            else:
+                found = stability_point(lin, time.perf_counter() - started)
+                points.append(found)
+            if on_point is not None:
+                on_point(found)
+    except KeyboardInterrupt:
+        interrupted = True
+    return StabilityResult(
+        scenario=scenario, model=model, points=tuple(points), failures=tuple(failures),
+        interrupted=interrupted,
+    )  # fmt: skip
