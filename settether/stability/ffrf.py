@@ -14,7 +14,8 @@ nearly synchronous branch (the tether swung out) that continuation in Ω from 0 
 ω₁. The branch analysed here is the small-deflection one, defined by continuation in the
 *imperfection*: the straight tether is a relative equilibrium at every Ω, and the arc's
 stress-free amplitudes are switched on as ε·a_ref, ε from 0 to 1, Newton from the previous ε
-(first try ε = 1 at once; on a failure the step in ε is halved). Its first Newton iterate is
+(first try ε = 1 at once; on a failure, or a Newton correction beyond 0.1 L that would jump
+to another branch, the step in ε is halved). Its first Newton iterate is
 the linear (all-mode) response to the imperfection at this Ω, so the branch is the linear
 theory's on either side of every critical speed, with no need to know where they are (the
 L = 100 m tether at 0.4 rad/s is above four of them), and it does not depend on the order in
@@ -49,6 +50,9 @@ __all__ = ["EquilibriumError", "equilibrium", "linearise", "spin_frame", "steady
 
 #: smallest step in the imperfection fraction ε before the continuation gives up
 _MIN_STEP = 2.0**-12
+#: largest Newton correction of a continuation step, as a fraction of L (the branches of
+#: the spinning tether lie metres apart: a larger step is a jump, retried with a smaller ε step)
+_MAX_CORRECTION = 0.1
 
 
 def spin_frame(layout: Layout) -> SpinFrame:
@@ -106,7 +110,7 @@ def equilibrium(
         try:
             state = relative_equilibrium(
                 trial, frame, omega, q, tolerance=tolerance, max_iterations=max_iterations,
-                lam_start=lam,
+                lam_start=lam, max_correction=_MAX_CORRECTION * scenario.tether.length,
             )  # fmt: skip
         except EquilibriumError as error:
             step /= 2.0

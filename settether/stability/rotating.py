@@ -57,6 +57,8 @@ SPIN_AXIS = (0.0, 1.0, 0.0)
 #: |β|/‖(α, β)‖ below which a generalized eigenvalue α/β counts as infinite (a massless
 #: direction): a few hundred round-offs
 _INFINITE = 1e-13
+#: Newton gives up when its correction has grown this many times in a row
+_DIVERGING = 4
 #: a modal scale below this fraction of the largest (a zero-frequency mode) is raised to it
 _SCALE_FLOOR = 1e-13
 
@@ -188,6 +190,7 @@ def relative_equilibrium(
     tolerance: float,
     max_iterations: int = 30,
     lam_start: np.ndarray | None = None,
+    max_correction: float = np.inf,
 ) -> RelativeEquilibrium:
     """Newton's method on M(q̃)Ω̂²q̃ − Q(q̃, Ω̂q̃) + Φ_qᵀλ = 0, Φ(q̃, 0) = 0 from ``start``.
 
@@ -199,16 +202,21 @@ def relative_equilibrium(
     lam_start
         Multipliers to start from (default: zero; the equations are linear in λ, so the first
         step solves for them).
+    max_correction
+        Largest max |Δq̃| accepted in one iteration (coordinate units): a continuation keeps
+        Newton near its start with it, so that it does not jump to another branch.
 
     Raises
     ------
     EquilibriumError
-        Not converged within ``max_iterations`` or a singular / non-finite step.
+        Not converged within ``max_iterations``, diverging (the correction grew 4 times in a
+        row, or exceeded ``max_correction``), or a singular / non-finite step.
     """
     q = np.array(start, dtype=float)
     n_q = q.size
     lam = np.zeros(system.n_constraints) if lam_start is None else np.array(lam_start, float)
     zero = np.zeros(n_q)
+    previous, growing = np.inf, 0
     for iteration in range(1, max_iterations + 1):
         residual = np.concatenate(
             [
@@ -231,13 +239,26 @@ def relative_equilibrium(
             )
         q += step[:n_q]
         lam += step[n_q:]
-        if np.max(np.abs(step[:n_q])) < tolerance:
+        correction = np.max(np.abs(step[:n_q]))
+        growing = growing + 1 if correction > previous else 0
+        previous = correction
+        if correction > max_correction:
+            raise EquilibriumError(
+                f"Ω = {omega:.6g} rad/s: Newton correction {correction:.3g} at iteration "
+                f"{iteration} exceeds {max_correction:.3g}"
+            )
+        if growing == _DIVERGING:
+            raise EquilibriumError(
+                f"Ω = {omega:.6g} rad/s: Newton diverges (the correction grew {_DIVERGING} "
+                f"times in a row, to {correction:.3g} at iteration {iteration})"
+            )
+        if correction < tolerance:
             phi = np.max(np.abs(system.constraints(q, 0.0)))
             if phi < tolerance:
                 return RelativeEquilibrium(omega=omega, q=q, lam=lam, iterations=iteration)
     raise EquilibriumError(
         f"Ω = {omega:.6g} rad/s: Newton did not converge in {max_iterations} iterations "
-        f"(last correction {np.max(np.abs(step[:n_q])):.3g}, tolerance {tolerance:.3g})"
+        f"(last correction {correction:.3g}, tolerance {tolerance:.3g})"
     )
 
 
