@@ -10,6 +10,7 @@
     result.summary()["contactor_max_abs"]
     for row in api.modes(scenario):                        # linear frequencies vs analytic
         print(row.kind, row.index, row.omega, row.omega_analytic)
+    stable = api.stability(scenario, omegas=[0.02, 0.1])   # StabilityResult: σ per spin rate
 
 Both models are reachable: ``model="ffrf"`` (the natural-coordinate substructures, default) or
 ``model="ancf"`` (the independent reference); ``None`` takes the scenario's ``model`` field.
@@ -38,6 +39,7 @@ __all__ = [
     "run",
     "save_plots",
     "select_model",
+    "stability",
 ]
 
 #: modes listed per kind by :func:`modes`
@@ -153,3 +155,54 @@ def modes_document(scenario: Scenario, *, model: str | None = None) -> dict[str,
             for r in modes(scenario)
         ],
     }
+
+
+def stability(
+    scenario: Scenario,
+    *,
+    model: str | None = None,
+    omegas: Iterable[float] | None = None,
+    out: str | Path | None = None,
+    on_point: Callable[[Any], None] | None = None,
+):
+    """The linear stability of the steady spin at each of ``omegas`` (rad/s; default: the
+    scenario's final spin rate): a :class:`~settether.stability.spectrum.StabilityResult`
+    (growth rate, its frequency and every mode per spin rate; spin rates without a
+    small-deflection relative equilibrium as failures). ``model="ancf"`` uses the reference's
+    ``reference.stability.linearise``. With ``out``: ``stability.json`` (the
+    ``settether stability --json`` document), ``campbell.png`` and ``stability.png`` there.
+    ``on_point`` is called with each point (or failure) as it is found.
+    """
+    import json
+
+    from settether.stability import figures, spectrum
+
+    scenario = select_model(scenario, model)
+    omegas = [scenario.spin.omega_final] if omegas is None else list(omegas)
+    if scenario.model == "ffrf":
+        from settether.model.config import load_model_kernels
+        from settether.stability import ffrf
+
+        kernels = load_model_kernels(ffrf.steady_scenario(scenario))
+
+        def linearise(omega: float):
+            return ffrf.linearise(scenario, omega, kernels=kernels)
+    else:
+        from reference import stability as reference_stability
+
+        def linearise(omega: float):
+            return reference_stability.linearise(scenario, omega)
+
+    # either model's "no relative equilibrium here" (the FFRF's EquilibriumError is one)
+    result = spectrum.sweep(
+        linearise, omegas, scenario=scenario.name, model=scenario.model,
+        failure_types=(RuntimeError,), on_point=on_point,
+    )  # fmt: skip
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "stability.json").write_text(json.dumps(result.to_dict(), indent=1))
+        critical = figures.critical_speeds(scenario, max(omegas))
+        label = f"{scenario.model}, damping {scenario.damping.law}"
+        figures.save_figures(result, out, critical=critical, label=label)
+    return result

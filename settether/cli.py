@@ -12,10 +12,13 @@
                     [--set key=value ...] [--out DIR] [--workers N | --scheduler ADDRESS]
     settether reproduce [--out DIR] [--workers N | --scheduler ADDRESS] [--short]
                         [--set key=value ...]
+    settether stability [SCENARIO] [--model ffrf|ancf] [--omega START:STOP:COUNT | W1,W2,...]
+                        [--json] [--out DIR] [--set key=value ...]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
-(everything computed so far is written, and the reason is printed) or a check failed; 2 for
+(everything computed so far is written, and the reason is printed), a check failed or a spin
+rate of ``stability`` had no relative equilibrium; 2 for
 invalid input (an invalid scenario names the key and the allowed range).
 """
 
@@ -26,6 +29,8 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from settether import api
 from settether.progress import ProgressBar, format_duration
@@ -49,6 +54,28 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
     return value
+
+
+def _spin_rates(text: str) -> list[float]:
+    """An argparse type: ``START:STOP:COUNT`` (COUNT equally spaced rates, both ends included)
+    or ``W1,W2,...``, rad/s, each finite and ≥ 0."""
+    try:
+        if ":" in text:
+            start, stop, count = text.split(":")
+            count = int(count)
+            if count < 1:
+                raise ValueError
+            values = list(np.linspace(float(start), float(stop), count))
+        else:
+            values = [float(w) for w in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or not all(np.isfinite(w) and w >= 0.0 for w in values):
+        raise argparse.ArgumentTypeError(
+            f"must be START:STOP:COUNT (COUNT >= 1) or W1,W2,... with finite rates >= 0 rad/s, "
+            f"got {text!r}"
+        )
+    return [float(w) for w in values]
 
 
 def _output_directory(out: Path) -> Path:
@@ -142,6 +169,19 @@ def _parser() -> argparse.ArgumentParser:
         "--set", dest="overrides", action="extend", nargs="+", default=[],
         metavar="KEY=VALUE", help="override fields of every case, e.g. solver.t_end=100",
     )  # fmt: skip
+
+    stability = commands.add_parser(
+        "stability", help="linear stability of the steady spin: growth rates vs spin rate"
+    )
+    scenario_arguments(stability)
+    stability.add_argument(
+        "--omega", type=_spin_rates, metavar="START:STOP:COUNT|W1,W2,...",
+        help="spin rates, rad/s (default: the scenario's spin.omega_final)",
+    )  # fmt: skip
+    stability.add_argument("--json", action="store_true", help="print one JSON object")
+    stability.add_argument(
+        "--out", type=Path, help="write stability.json, campbell.png, stability.png there"
+    )
     return parser
 
 
@@ -319,6 +359,52 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _report_stability_point(found) -> None:
+    """One line per spin rate of ``stability``, on stderr."""
+    if hasattr(found, "message"):
+        print(f"  Ω = {found.omega:.6g} rad/s: {found.message}", file=sys.stderr)
+    else:
+        print(
+            f"  Ω = {found.omega:.6g} rad/s: σ = {found.growth_rate:.4e} 1/s "
+            f"({found.wall_seconds:.2f} s)",
+            file=sys.stderr,
+        )
+
+
+def _stability(args: argparse.Namespace) -> int:
+    scenario = api.select_model(api.load(args.scenario, args.overrides), args.model)
+    if args.out is not None:
+        _output_directory(args.out)
+    count = len(args.omega) if args.omega else 1
+    print(
+        f"settether: linear stability of {scenario.name!r} ({scenario.model}, damping "
+        f"{scenario.damping.law}) at {count} spin rate(s)",
+        file=sys.stderr,
+    )
+    result = api.stability(
+        scenario, omegas=args.omega, out=args.out, on_point=_report_stability_point
+    )
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(f"{scenario.name} ({scenario.model}, damping {scenario.damping.law}): "
+              "steady spin, co-rotating frame")  # fmt: skip
+        print(f"{'omega':>10} {'growth rate':>12} {'frequency':>11} {'e-fold':>10} "
+              f"{'tip offset':>10} {'wall':>6}")  # fmt: skip
+        print(f"{'rad/s':>10} {'1/s':>12} {'rad/s':>11} {'s':>10} {'m':>10} {'s':>6}")
+        for p in result.points:
+            efold = f"{1.0 / p.growth_rate:10.4g}" if p.growth_rate > 0 else f"{'-':>10}"
+            print(f"{p.omega:>10.5g} {p.growth_rate:>12.4e} {p.frequency:>11.5g} {efold} "
+                  f"{p.tip_offset:>10.4g} {p.wall_seconds:>6.2f}")  # fmt: skip
+        for f in result.failures:
+            print(f"{f.omega:>10.5g} no relative equilibrium: {f.message}")
+    if args.out is not None:
+        print(f"settether: wrote stability.json and the figures in {args.out}", file=sys.stderr)
+    if result.interrupted:
+        print("settether: interrupted; the spin rates done so far are kept", file=sys.stderr)
+    return EXIT_OK if not (result.failures or result.interrupted) else EXIT_RUN_NOT_COMPLETED
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     parser = _parser()
@@ -331,6 +417,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "verify": _verify,
         "sweep": _sweep,
         "reproduce": _reproduce,
+        "stability": _stability,
     }
     try:
         return command[args.command](args)

@@ -1,0 +1,155 @@
+"""Figures of the linear stability of the steady spin: the Campbell diagram and the stability
+chart.
+
+Every function returns a ``matplotlib.figure.Figure`` (no pyplot, as :mod:`settether.plots`).
+Frequencies are those of the co-rotating frame, rad/s; growth rates σ in 1/s; spin rates Ω in
+rad/s. The critical speeds marked are the analytic bending frequencies of the clamped,
+non-spinning tether with the contactor (:func:`critical_speeds`): in the co-rotating frame a
+whirl at ω appears at |ω − Ω| and ω + Ω, drawn as thin lines for each critical speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from settether.analytic import tether_frequencies
+from settether.scenario import Scenario
+from settether.stability.spectrum import StabilityResult
+
+__all__ = ["campbell_diagram", "critical_speeds", "save_figures", "stability_chart"]
+
+#: growth rates above this count as unstable in the figures' colours, 1/s: well above the
+#: round-off of the eigenvalues (measured ≤ 1e-10 on the undamped tether, whose exact
+#: growth rates vanish outside the asymmetry band)
+UNSTABLE_ABOVE = 1e-8
+#: linear range of the symmetric-log growth-rate axis, 1/s
+_LINEAR_RANGE = 1e-6
+
+
+def critical_speeds(scenario: Scenario, up_to: float) -> dict[str, list[float]]:
+    """The analytic bending frequencies of each plane up to ``up_to`` (rad/s; at least the
+    first): {"bending-x": [...], "bending-z": [...]}."""
+    speeds = {}
+    for kind in ("bending-x", "bending-z"):
+        count = 1
+        while True:
+            values = tether_frequencies(scenario, kind, count + 1)
+            if values[-1] > up_to:
+                break
+            count += 1
+        speeds[kind] = [float(w) for w in tether_frequencies(scenario, kind, count)]
+    return speeds
+
+
+def _mark_critical(ax, speeds: Mapping[str, Sequence[float]]) -> None:
+    styles = {"bending-x": ("tab:green", ":"), "bending-z": ("tab:purple", "--")}
+    for kind, values in speeds.items():
+        colour, style = styles.get(kind, ("0.4", ":"))
+        for k, w in enumerate(values):
+            ax.axvline(
+                w, color=colour, ls=style, lw=0.8, label=f"{kind} ω (analytic)" if k == 0 else None
+            )
+
+
+def campbell_diagram(
+    result: StabilityResult,
+    *,
+    critical: Mapping[str, Sequence[float]] | None = None,
+    max_frequency: float | None = None,
+) -> Figure:
+    """Co-rotating frequencies of every mode against Ω (red: growing, σ > 1e-8 1/s), the
+    critical speeds ``critical`` marked and their frame-shifted lines |ω − Ω|, ω + Ω.
+
+    ``max_frequency``: the upper limit of the frequency axis (default: twice the largest of
+    the spin rates and the critical speeds shown).
+    """
+    critical = critical or {}
+    fig = Figure(figsize=(8, 6))
+    ax = fig.add_subplot()
+    omega = result.omega
+    top = max([*omega, *(w for v in critical.values() for w in v), 1e-3])
+    limit = 2.0 * top if max_frequency is None else max_frequency
+    for point in result.points:
+        modes = point.modes[point.modes[:, 1] <= limit]
+        unstable = modes[:, 0] > UNSTABLE_ABOVE
+        ax.plot(np.full(np.count_nonzero(~unstable), point.omega), modes[~unstable, 1], ".",
+                color="tab:blue", ms=3)  # fmt: skip
+        ax.plot(np.full(np.count_nonzero(unstable), point.omega), modes[unstable, 1], "o",
+                color="tab:red", ms=4)  # fmt: skip
+    if omega.size:
+        span = np.linspace(0.0, omega.max(), 200)
+        for values in critical.values():
+            for w in values:
+                ax.plot(span, np.abs(w - span), color="0.7", lw=0.6)
+                ax.plot(span, w + span, color="0.7", lw=0.6)
+    _mark_critical(ax, critical)
+    ax.plot([], [], "o", color="tab:red", ms=4, label=f"growing (σ > {UNSTABLE_ABOVE:g} 1/s)")
+    ax.set_ylim(0.0, limit)
+    ax.set(
+        xlabel="spin rate Ω (rad/s)",
+        ylabel="co-rotating frequency |Im s| (rad/s)",
+        title=f"{result.scenario} ({result.model}): Campbell diagram",
+    )
+    ax.legend(fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def stability_chart(
+    curves: Sequence[tuple[str, StabilityResult]],
+    *,
+    critical: Mapping[str, Sequence[float]] | None = None,
+    marks: Mapping[str, float] | None = None,
+    title: str = "linear stability of the steady spin",
+) -> Figure:
+    """Growth rate σ = max Re s against Ω, one labelled curve per (label, result) (e.g. one
+    per damping law, n or model), on a symmetric-log axis (linear within ±1e-6 1/s); the
+    critical speeds ``critical`` and named spin rates ``marks`` (e.g. the paper's) marked."""
+    critical, marks = critical or {}, marks or {}
+    fig = Figure(figsize=(8, 5))
+    ax = fig.add_subplot()
+    for label, result in curves:
+        ax.plot(result.omega, result.growth_rate, ".-", lw=1.0, ms=4, label=label)
+    _mark_critical(ax, critical)
+    for name, w in marks.items():
+        ax.axvline(w, color="k", lw=0.6, alpha=0.6)
+        ax.annotate(name, (w, 0.98), xycoords=("data", "axes fraction"), rotation=90,
+                    va="top", ha="right", fontsize="small")  # fmt: skip
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_yscale("symlog", linthresh=_LINEAR_RANGE)
+    ax.set(xlabel="spin rate Ω (rad/s)", ylabel="growth rate σ (1/s)", title=title)
+    ax.legend(fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def save_figures(
+    result: StabilityResult,
+    directory: str | Path,
+    *,
+    critical: Mapping[str, Sequence[float]],
+    label: str,
+) -> list[Path]:
+    """``campbell.png`` and ``stability.png`` of ``result`` in ``directory`` (``label``: the
+    stability curve's); returns the paths (none without a point)."""
+    if not result.points:
+        return []
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = {
+        "campbell": campbell_diagram(result, critical=critical),
+        "stability": stability_chart(
+            [(label, result)], critical=critical,
+            title=f"{result.scenario}: linear stability of the steady spin",
+        ),
+    }  # fmt: skip
+    paths = []
+    for stem, fig in figures.items():
+        path = out / f"{stem}.png"
+        fig.savefig(path, dpi=120)
+        paths.append(path)
+    return paths
