@@ -25,7 +25,7 @@ import scipy.linalg
 from settether import api
 from settether.analytic import tether_frequencies
 from settether.model import drive
-from settether.model.config import load_model_kernels
+from settether.model.config import damping_setting, load_model_kernels
 from settether.model.linear import natural_modes
 from settether.stability import ffrf, rotating
 from settether.stability.spectrum import stability_point
@@ -133,6 +133,31 @@ def test_at_rest_the_spectrum_is_the_natural_modes(undamped):
     assert np.all(np.abs(omega / expected - 1.0) < bound)
     assert np.all(np.abs(omega[expected < 100.0] / expected[expected < 100.0] - 1.0) < 1e-9)
     assert np.abs(s.real).max() < 1e-9
+
+
+def test_at_rest_kelvin_voigt_damps_every_mode_by_beta_omega_over_two():
+    """On the straight tether at rest the only stiffness is the elastic one and C = βK, so
+    each natural mode ω has the roots of s² + βω² s + ω² = 0 (ratio βω/2; overdamped, two real
+    roots, where βω/2 > 1)."""
+    scenario = api.load("quick", [*N3, "damping.law='kelvin-voigt'"])
+    straight = scenario.replace(deviation=replace(scenario.deviation, kind="none"))
+    kernels = load_model_kernels(ffrf.steady_scenario(straight))
+    s = ffrf.linearise(straight, 0.0, kernels=kernels).eigenvalues
+    _, beta = damping_setting(scenario)
+    omega = np.sort([m.omega for m in natural_modes(straight, kernels=kernels)])
+    # round-off of natural_modes as in the test above (doubled: βω² carries ω twice), and of
+    # the first-order system, whose largest damping entry βω_max² (6e7 1/s) leaves
+    # ε β ω_max² ≈ 1.4e-8 1/s on every eigenvalue (measured 2.6e-9 on the first mode)
+    eps = np.finfo(float).eps
+    bound = 1e-9 + 2 * eps * (omega / omega[0]) ** 2
+    floor = 4 * eps * beta * omega[-1] ** 2
+    remaining = [(r, b) for w, b in zip(omega, bound, strict=True)
+                 for r in np.roots([1.0, beta * w * w, w * w])]  # fmt: skip
+    assert len(remaining) == s.size
+    for found in s:
+        k = int(np.argmin([abs(r - found) for r, _ in remaining]))
+        root, tolerance = remaining.pop(k)
+        assert abs(found - root) < tolerance * abs(root) + floor
 
 
 @pytest.mark.parametrize("omega", [0.01, 0.1, 1.0])
