@@ -32,11 +32,13 @@ tangent.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
+import scipy.sparse.linalg
 
 from settether.integrator.system import ConstrainedSystem
 
@@ -226,12 +228,9 @@ def relative_equilibrium(
         )
         K, Phi_q = _equilibrium_jacobian(system, frame, omega, q, lam)
         jacobian = sp.bmat([[K, Phi_q.T], [Phi_q, None]], format="csc")
-        try:
-            step = -sp.linalg.spsolve(jacobian, residual)
-        except RuntimeError as error:  # a singular factorisation
-            raise EquilibriumError(
-                f"Ω = {omega:.6g} rad/s: singular Newton matrix at iteration {iteration}"
-            ) from error
+        with warnings.catch_warnings():  # a singular matrix: a warning and NaN, caught below
+            warnings.simplefilter("ignore", scipy.sparse.linalg.MatrixRankWarning)
+            step = -scipy.sparse.linalg.spsolve(jacobian, residual)
         if not np.all(np.isfinite(step)):
             raise EquilibriumError(
                 f"Ω = {omega:.6g} rad/s: non-finite Newton step at iteration {iteration} "
