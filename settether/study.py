@@ -5,9 +5,12 @@ run writes its own directory ``<out>/<name>-<hash>/``, the hash of the scenario'
 numerics (everything but its name and description), so a sweep is resumable: a case whose
 directory under ``<out>`` (whatever its name) holds a ``completed`` summary is not run again,
 two sweeps into one ``<out>`` share their common cases, and a case listed twice runs once.
+A case folder that holds no completed run (an interrupted or failed one, or files a kill
+left truncated or unreadable) counts as not done: the case runs again into it.
 ``<out>/sweep.json`` lists the summaries of the cases finished so far, rewritten as each one
-ends; Ctrl-C stops the sweep (the running cases end as ``interrupted``, with their results,
-the queued ones are cancelled) and raises :class:`KeyboardInterrupt`. The same function runs on
+ends; Ctrl-C or SIGTERM stops the sweep (the running cases end as ``interrupted``, with their
+results, the queued ones are never started, the local worker processes end with the sweep:
+:mod:`settether.termination`) and raises :class:`KeyboardInterrupt`. The same function runs on
 :class:`concurrent.futures.ProcessPoolExecutor` (one laptop) and on a ``dask.distributed``
 client (a cluster: ``pip install 'settether[cluster]'``), which only has to reach the same
 file system.
@@ -27,6 +30,8 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import zipfile
+import zlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -40,8 +45,22 @@ from settether.scenario import (
     scenario_from_dict,
     with_overrides,
 )
+from settether.termination import (
+    running_case,
+    stop_workers,
+    terminate_as_interrupt,
+    worker_signals,
+)
 
-__all__ = ["grid", "parse_grid", "run_directory", "run_one", "run_sweep", "scenario_hash"]
+__all__ = [
+    "completed_summary",
+    "grid",
+    "parse_grid",
+    "run_directory",
+    "run_one",
+    "run_sweep",
+    "scenario_hash",
+]
 
 #: the sweep's index of finished cases, in ``root``
 INDEX = "sweep.json"
@@ -97,6 +116,27 @@ def parse_grid(items: Iterable[str]) -> dict[str, list[Any]]:
     return axes
 
 
+def completed_summary(directory: str | Path) -> dict[str, Any] | None:
+    """The summary of the completed run the case folder ``directory`` holds, or None if it
+    holds none: no ``summary.json``, one that does not parse (e.g. cut short by a kill) or
+    whose status is not ``completed``, or a ``results.npz`` that is missing, not a zip
+    archive, or fails the archive's CRC-32 checks (truncated or overwritten)."""
+    directory = Path(directory)
+    try:
+        summary = json.loads((directory / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):  # ValueError: JSONDecodeError and UnicodeDecodeError
+        return None
+    if not isinstance(summary, dict) or summary.get("status") != "completed":
+        return None
+    try:
+        with zipfile.ZipFile(directory / "results.npz") as archive:
+            if archive.testzip() is not None:
+                return None
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error):
+        return None
+    return summary
+
+
 def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) -> dict[str, Any]:
     """Run one case (a plain dict, so it pickles to any worker) unless its directory already
     holds a completed run; return its summary with ``directory`` and ``skipped`` added.
@@ -107,11 +147,11 @@ def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) ->
 
     scenario = scenario_from_dict(scenario_dict)
     directory = run_directory(root, scenario)
-    summary_path = directory / "summary.json"
-    if summary_path.exists():
-        summary = json.loads(summary_path.read_text())
-        if summary.get("status") == "completed":
-            return {**summary, "directory": str(directory), "skipped": True}
+    summary = completed_summary(directory)
+    if summary is not None:
+        return {**summary, "directory": str(directory), "skipped": True}
+    # Not done: no folder yet, or one an interrupted, failed, killed or damaged run left. The
+    # case runs again into the same folder, replacing what it holds.
     result = api.run(scenario, out=directory, plots=plots)
     if result.status == "interrupted":
         raise KeyboardInterrupt(f"{scenario.name}: {result.message}")
@@ -147,31 +187,68 @@ def run_sweep(
         if on_done is not None:
             on_done(summary)
 
-    if client is not None:
-        from dask.distributed import as_completed as dask_completed
+    with terminate_as_interrupt():
+        if client is not None:
+            from dask.distributed import as_completed as dask_completed
 
-        futures = [client.submit(run_one, p, str(root), plots, pure=False) for p in payloads]
-        index = {f.key: i for i, f in enumerate(futures)}
+            futures = [client.submit(run_one, p, str(root), plots, pure=False) for p in payloads]
+            index = {f.key: i for i, f in enumerate(futures)}
+            try:
+                for future in dask_completed(futures):
+                    finish(index[future.key], future.result())
+            except BaseException:
+                client.cancel(futures)
+                raise
+        elif workers == 1:
+            for i, payload in enumerate(payloads):
+                finish(i, run_one(payload, str(root), plots))
+        else:
+            _run_on_pool(payloads, str(root), plots, workers, finish)
+    return [row for row in rows if row is not None]
+
+
+def _run_in_worker(scenario_dict: Mapping[str, Any], root: str, plots: bool) -> dict[str, Any]:
+    """:func:`run_one` in a worker process of :func:`_run_on_pool`."""
+    with running_case():
+        return run_one(scenario_dict, root, plots)
+
+
+def _run_on_pool(
+    payloads: Sequence[Mapping[str, Any]],
+    root: str,
+    plots: bool,
+    workers: int,
+    finish: Callable[[int, dict[str, Any]], None],
+) -> None:
+    """Run the cases on ``workers`` local processes, at most ``workers`` in flight (so that
+    after a stop no queued case starts), calling ``finish(i, summary)`` as each one ends.
+
+    On KeyboardInterrupt (Ctrl-C, or SIGTERM under :func:`terminate_as_interrupt`) the
+    workers are told to stop (:func:`~settether.termination.stop_workers`), the cases that
+    finished meanwhile are still passed to ``finish``, and the pool's processes have ended
+    when the interrupt is raised again.
+    """
+    with ProcessPoolExecutor(max_workers=workers, initializer=worker_signals) as pool:
+        queue = iter(enumerate(payloads))
+        running: dict[Future, int] = {}
+
+        def submit(count: int) -> None:
+            for i, payload in itertools.islice(queue, count):
+                running[pool.submit(_run_in_worker, payload, root, plots)] = i
+
         try:
-            for future in dask_completed(futures):
-                finish(index[future.key], future.result())
-        except BaseException:
-            client.cancel(futures)
-            raise
-    elif workers == 1:
-        for i, payload in enumerate(payloads):
-            finish(i, run_one(payload, str(root), plots))
-    else:
-        # at most ``workers`` cases in flight, so that after Ctrl-C no queued case starts
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            queue = iter(enumerate(payloads))
-            running: dict[Future, int] = {}
-            for i, payload in itertools.islice(queue, workers):
-                running[pool.submit(run_one, payload, str(root), plots)] = i
+            submit(workers)
             while running:
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in done:
                     finish(running.pop(future), future.result())
-                    for i, payload in itertools.islice(queue, 1):
-                        running[pool.submit(run_one, payload, str(root), plots)] = i
-    return [row for row in rows if row is not None]
+                    submit(1)
+        except KeyboardInterrupt:
+            stop_workers(list(pool._processes or ()))  # pid -> Process of the live workers
+            for future, i in running.items():
+                try:
+                    summary = future.result()
+                except (KeyboardInterrupt, Exception):  # interrupted, or never started
+                    continue
+                finish(i, summary)
+            raise

@@ -1,19 +1,23 @@
 """Sweeps: grids of validated scenarios, resumable run directories, local and Dask execution."""
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from settether import study
-from settether.scenario import ScenarioError, load_scenario
+from settether.scenario import ScenarioError, load_scenario, with_overrides
 
 #: a tiny run: one substructure, one second of spin-up
 TINY = ["ffrf.substructures=1", "solver.t_end=1.0", "solver.dt=0.1", "output.every=5"]
 
 
 def _base():
-    from settether.scenario import with_overrides
-
     return with_overrides(load_scenario("quick"), TINY)
 
 
@@ -109,3 +113,115 @@ def test_an_interrupted_sweep_keeps_what_it_finished_and_raises(tmp_path, monkey
     assert [row["status"] for row in index] == ["completed"]
     partial = study.run_directory(tmp_path, cases[1]) / "summary.json"
     assert json.loads(partial.read_text())["status"] == "interrupted"
+
+
+def _cut_short(data):
+    return data[: len(data) // 2]
+
+
+def _scrambled_middle(data):
+    middle = len(data) // 2
+    return data[:middle] + bytes(b ^ 0xFF for b in data[middle : middle + 64]) + data[middle + 64 :]
+
+
+@pytest.mark.parametrize(
+    ("name", "damage"),
+    [
+        ("summary.json", _cut_short),
+        ("summary.json", lambda data: b""),
+        ("summary.json", lambda data: b"\xff\xfe not json"),
+        ("results.npz", _cut_short),
+        ("results.npz", _scrambled_middle),  # the zip's directory intact, a member's CRC wrong
+    ],
+)
+def test_resume_runs_again_a_case_whose_files_are_damaged(tmp_path, name, damage):
+    """A kill while writing leaves a summary.json or results.npz cut short or garbled: the
+    resumed sweep counts that case as not done and runs it again into its folder."""
+    cases = study.grid(_base(), {"spin.omega_final": [0.05, 0.1]})
+    first = study.run_sweep(cases, tmp_path)
+    folder = study.run_directory(tmp_path, cases[1])
+    (folder / name).write_bytes(damage((folder / name).read_bytes()))
+    again = study.run_sweep(cases, tmp_path)
+    assert [row["skipped"] for row in again] == [True, False]
+    assert again[1]["status"] == "completed"
+    assert again[1]["contactor_final"] == first[1]["contactor_final"]
+    assert study.completed_summary(folder)["contactor_final"] == first[1]["contactor_final"]
+
+
+def _children(pid):
+    """Process ids whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rpartition(")")[2].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid):
+    """``pid`` is a process that has not ended (a zombie counts as ended)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
+def test_sigterm_stops_a_sweep_on_two_workers_like_ctrl_c(tmp_path):
+    """`kill -TERM` to `settether sweep --workers 2`: the two running cases end `interrupted`
+    with their results, the queued one never starts, the two finished ones are in sweep.json,
+    the exit status is 1 and no worker process outlives the sweep."""
+    out = tmp_path / "sweep"
+    settings = [
+        "ffrf.substructures=1",
+        "solver.dt=0.1",
+        "output.every=5",
+        "output.snapshot_times=[]",
+    ]
+    # two short cases, then two that run for minutes (until stopped), then one queued
+    grid = ["solver.t_end=0.5,0.6,2000,2001,2002"]
+    cases = study.grid(with_overrides(load_scenario("quick"), settings), study.parse_grid(grid))
+    directories = [study.run_directory(out, case) for case in cases]
+    command = [sys.executable, "-m", "settether.cli", "sweep", "quick", "--workers", "2",
+               "--out", str(out), "--grid", *grid, "--set", *settings]  # fmt: skip
+    # the subprocess runs the code under test, wherever this test file's package lives
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    log = tmp_path / "stderr.txt"  # a file, not a pipe: orphaned workers would hold a pipe open
+    with open(log, "w") as stderr:
+        sweep = subprocess.Popen(command, env=env, stderr=stderr)
+    workers = []
+    try:
+        deadline = time.monotonic() + 600  # a first build of the kernels under load
+        while True:
+            assert sweep.poll() is None, log.read_text()
+            assert time.monotonic() < deadline, "the sweep did not get under way"
+            index = out / study.INDEX
+            finished = json.loads(index.read_text())["cases"] if index.exists() else []
+            streams = [d / "contactor.csv" for d in directories[2:4]]
+            started = all(s.exists() and len(s.read_text().splitlines()) > 2 for s in streams)
+            if len(finished) == 2 and started:
+                break
+            time.sleep(0.2)
+        workers = _children(sweep.pid)
+        assert len(workers) == 2
+        sweep.send_signal(signal.SIGTERM)
+        assert sweep.wait(timeout=120) == 1, log.read_text()
+        assert "settether: interrupted" in log.read_text()
+        assert not [pid for pid in workers if _alive(pid)], "orphaned worker processes"
+    finally:
+        for pid in [sweep.pid, *workers]:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+    rows = json.loads((out / study.INDEX).read_text())["cases"]
+    assert sorted(row["t_end"] for row in rows) == [0.5, 0.6]
+    assert all(row["status"] == "completed" for row in rows)
+    for directory in directories[2:4]:
+        summary = json.loads((directory / "summary.json").read_text())
+        assert summary["status"] == "interrupted"
+        assert 0 < summary["t_reached"] < summary["t_end"]
+        assert summary["steps"] > 0 and (directory / "results.npz").exists()
+    assert not directories[4].exists()  # the queued case never started
