@@ -126,8 +126,12 @@ def _evaluate(matrix: sp.ImmutableMatrix, values: dict, digits: int) -> np.ndarr
         entries = np.array(result.tolist(), dtype=object).reshape(matrix.shape)
         real = np.array([[float(mpmath.re(x)) for x in row] for row in entries])
         imag = np.array([[float(mpmath.im(x)) for x in row] for row in entries])
-    if np.any(np.abs(imag) > 1e-20 * np.maximum(1.0, np.abs(real))):
-        raise ArithmeticError(f"integrals are not real: {imag}")
+    # The exact integrals write sin/cos as complex exponentials; their imaginary parts cancel to
+    # rounding residues ~10^-digits of the largest terms, so they are measured against the
+    # matrix's own scale (not 1: the entries scale with l, e.g. EI/l³ for the stiffness).
+    scale = np.max(np.abs(real), initial=0.0)
+    if np.any(np.abs(imag) > 1e-20 * scale):
+        raise ArithmeticError(f"integrals are not real: imaginary parts {imag} of {real}")
     return real
 
 

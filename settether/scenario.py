@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -223,6 +224,18 @@ class Material(_Validated):
         return self.density * self.polar_moment
 
 
+#: least slenderness L/r (r = √(max(I_x, I_z)/A), the section's largest radius of gyration):
+#: both models and the analytic references are Euler–Bernoulli beams, which neglect the shear
+#: deformation and rotary inertia of bending; these shift the k-th bending frequency by a
+#: relative amount of order (β_k r/L)² (Timoshenko), ≈ 3.5e-4 for β₁ = 1.875 at L/r = 100
+MIN_SLENDERNESS = 100.0
+#: largest slenderness L/r (r = √(min(I_x, I_z)/A)): the substructure (or element) matrices
+#: hold the bending stiffness EI/l³ beside the axial EA/l, (l/r)² times larger, and double
+#: precision resolves the bending part to ≈ ε(l/r)² (measured: 8e-5 on the first bending
+#: frequency at L/r = 1.2e6, 7 % at 1e8); l ≤ L, so L/r ≤ √(1e-3/ε) keeps that below 1e-3
+MAX_SLENDERNESS = math.sqrt(1e-3 / sys.float_info.epsilon)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Tether(_Validated):
     """Geometry of the tether."""
@@ -232,6 +245,36 @@ class Tether(_Validated):
     length: float = _param(30.0, "m", gt=0)
     #: material and section
     material: Material = field(default_factory=Material)
+
+    def _check(self) -> None:
+        m = self.material
+        thick = math.sqrt(max(m.I_x, m.I_z) / m.area)
+        thin = math.sqrt(min(m.I_x, m.I_z) / m.area)
+        low, high = MIN_SLENDERNESS * thick, MAX_SLENDERNESS * thin
+        if low <= self.length <= high:
+            return
+        if low > high:
+            raise ScenarioError(
+                f"tether.material: EI_x = {m.EI_x!r} and EI_z = {m.EI_z!r} N m^2 differ by more "
+                f"than a factor {(MAX_SLENDERNESS / MIN_SLENDERNESS) ** 2:.3g}: no tether length "
+                f"is slender enough for beam theory in the stiff plane (L/r >= "
+                f"{MIN_SLENDERNESS:g}) and still resolvable in double precision in the soft "
+                f"plane (L/r <= {MAX_SLENDERNESS:.3g})"
+            )
+        why = (
+            f"too short for beam theory (L/r = {self.length / thick:.3g} < "
+            f"{MIN_SLENDERNESS:g}: the Euler-Bernoulli models neglect shear and the rotary "
+            "inertia of bending, errors ~(r/L)^2)"
+            if self.length < low
+            else f"too slender for double precision (L/r = {self.length / thin:.3g} > "
+            f"{MAX_SLENDERNESS:.3g}: the bending stiffness would be lost beside the axial one "
+            "in the matrices that hold both)"
+        )
+        raise ScenarioError(
+            f"tether.length = {self.length!r} m is {why}; with the section's radii of gyration "
+            f"r = sqrt(I/A) = {thin:.3g} to {thick:.3g} m (tether.material: EI_x, EI_z, "
+            f"youngs_modulus, area) the allowed lengths are {low:.3g} to {high:.3g} m"
+        )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -254,3 +254,18 @@ def test_rayleigh_ritz_cantilever_frequencies_bound_the_exact_ones(basis):
         )[:2]
         exact = beta**2 / PROPS.length**2 * np.sqrt(EI / PROPS.rho_A)
         assert np.all(omega >= exact) and np.all(omega / exact - 1 < 2e-3)
+
+
+def test_the_bending_block_scales_as_one_over_length_cubed_at_any_length():
+    """K of the clamped-clamped bending modes is EI/l³ times a constant on the diagonal, 0 off
+    it (the modes are orthogonal), at any l: the exact integrals' rounding residues are judged
+    against the matrix's own scale, so a 1 µm tether's substructure (K ≈ 1e24) is real too."""
+    blocks = []
+    for length in (1e-6 / 3, 1.0, 1e3):
+        props = dataclasses.replace(PROPS, length=length)
+        basis = modal_basis(props, DEFAULT, 10)
+        u = [basis.slot_names.index(name) for name in ("xi_u1", "xi_u2")]
+        blocks.append(basis.stiffness[np.ix_(u, u)] * length**3 / props.EI_x)
+    for block in blocks:
+        np.testing.assert_allclose(np.diag(block), blocks[1].diagonal(), rtol=1e-13)
+        assert abs(block[0, 1]) <= 1e-13 * block[0, 0]

@@ -197,3 +197,11 @@ def test_ancf_modes_of_a_modal_damping_scenario(capsys):
     assert document["model"] == "ancf"
     first = next(m for m in document["modes"] if m["kind"] == "bending-x" and m["index"] == 1)
     assert first["omega"] == pytest.approx(first["omega_analytic"], rel=1e-5)
+
+
+def test_modes_of_a_tether_too_short_for_beam_theory_is_refused(capsys):
+    """1 µm: refused at validation (exit 2, stdout empty), no ArithmeticError traceback."""
+    status = cli.main(["modes", "quick", "--json", "--set", "tether.length=1e-6"])
+    captured = capsys.readouterr()
+    assert status == cli.EXIT_USAGE and captured.out == ""
+    assert "tether.length = 1e-06 m is too short for beam theory" in captured.err

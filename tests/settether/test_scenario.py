@@ -164,3 +164,26 @@ def test_curvature_gives_the_tip_offset(frac, length):
     offset = 2 * math.sin(kappa * length / 2) ** 2 / kappa
     assert offset == pytest.approx(frac * length, rel=1e-12)
     assert (1 - math.cos(kappa * length)) / kappa == pytest.approx(frac * length, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "fragment"),
+    [
+        (["tether.length=1e-6"], "tether.length = 1e-06 m is too short for beam theory"),
+        (["tether.length=0.5"], "allowed lengths are 0.832 to 1.31e+04 m"),
+        (["tether.length=2e4"], "tether.length = 20000.0 m is too slender for double precision"),
+        (["tether.material.youngs_modulus=1e20"], "too slender for double precision"),
+        (["tether.material.EI_x=1e-9"], "no tether length is slender enough"),
+    ],
+)
+def test_tether_slenderness_has_physical_and_numerical_bounds(overrides, fragment):
+    """L/r ≥ 100 (Euler–Bernoulli beams) and L/r ≤ √(1e-3/ε) (double precision), r the
+    section's radii of gyration √(I/A): 8.3 and 6.2 mm for the SET's Cu–Be section."""
+    with pytest.raises(ScenarioError) as info:
+        with_overrides(Scenario(), overrides)
+    assert fragment in str(info.value)
+    material = Scenario().tether.material
+    thick, thin = (math.sqrt(I / material.area) for I in (material.I_x, material.I_z))
+    assert thick == pytest.approx(8.32e-3, rel=1e-3) and thin == pytest.approx(6.18e-3, rel=1e-3)
+    for length in (100 * thick, math.sqrt(1e-3 / math.ulp(1.0)) * thin):
+        assert with_overrides(Scenario(), {"tether.length": length}).tether.length == length
