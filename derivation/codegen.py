@@ -58,6 +58,11 @@ class CompilationError(RuntimeError):
     """The C compiler failed; the message carries the compiler's own output."""
 
 
+class CacheDirectoryError(RuntimeError):
+    """The cache root (``$SETTETHER_CACHE`` or the default) is not a directory and cannot be
+    made one; the message names the variable and the path."""
+
+
 class CompilerMissingWarning(RuntimeWarning):
     """No C compiler was found: kernels run as CasADi SX Functions, uncompiled."""
 
@@ -133,6 +138,24 @@ def cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "settether"
 
 
+def usable_cache_dir() -> Path:
+    """:func:`cache_dir`, created if absent, or :class:`CacheDirectoryError` naming
+    ``$SETTETHER_CACHE`` and the path when it is a file or cannot be created."""
+    root = cache_dir()
+    where = (
+        f"${CACHE_ENV} = {str(root)!r}"
+        if os.environ.get(CACHE_ENV)
+        else f"the kernel cache {str(root)!r} (${CACHE_ENV} selects another directory)"
+    )
+    if root.exists() and not root.is_dir():
+        raise CacheDirectoryError(f"{where} is not a directory")
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CacheDirectoryError(f"{where} cannot be created: {error}") from error
+    return root
+
+
 def source_fingerprint() -> str:
     """SHA-256 of the source text of every module of the ``derivation`` package."""
     digest = hashlib.sha256()
@@ -183,6 +206,8 @@ def load_or_build(
     ------
     CompilationError
         When the compiler is present but fails.
+    CacheDirectoryError
+        When the cache root is not a directory and cannot be made one (before any build).
     """
     compiler = options.executable()
     if compiler is None:
@@ -199,7 +224,7 @@ def load_or_build(
             arrays=dict(arrays),
             compiled=False,
         )
-    entry = cache_dir() / key
+    entry = usable_cache_dir() / key
     if not force:
         loaded = _load_entry(entry, key)
         if loaded is not None:

@@ -17,6 +17,7 @@ Both models are reachable: ``model="ffrf"`` (the natural-coordinate substructure
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,9 +48,16 @@ MODES_PER_KIND = {"bending-x": 6, "bending-z": 6, "torsion": 2, "axial": 2}
 def load(
     name_or_path: str | Path = "quick", overrides: Mapping[str, str] | Iterable[str] = ()
 ) -> Scenario:
-    """A built-in scenario (by name) or a TOML file, with ``key=value`` overrides applied."""
+    """A built-in scenario (by name) or a TOML file, with ``key=value`` overrides applied
+    (a list of strings, or a mapping of keys to values); other types raise TypeError."""
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise TypeError(
+            f"api.load: name_or_path must be a scenario name or a path (str or Path), got "
+            f"{type(name_or_path).__name__} {name_or_path!r}"
+        )
     scenario = load_scenario(name_or_path)
-    overrides = overrides if isinstance(overrides, Mapping) else list(overrides)
+    if isinstance(overrides, Iterable) and not isinstance(overrides, Mapping | str):
+        overrides = list(overrides)
     return with_overrides(scenario, overrides) if overrides else scenario
 
 
@@ -59,6 +67,7 @@ def for_modes(scenario: Scenario, model: str | None = None) -> Scenario:
     Damping does not enter the natural frequencies (the linearisation is undamped), so a damping
     law the model does not have (the ANCF reference has no ``modal`` law) becomes ``none``.
     """
+    _require_scenario(scenario, "api.for_modes")
     model = model or scenario.model
     if model == "ancf" and scenario.damping.law == "modal":
         scenario = with_overrides(scenario, {"damping.law": "none"})
@@ -68,6 +77,7 @@ def for_modes(scenario: Scenario, model: str | None = None) -> Scenario:
 def select_model(scenario: Scenario, model: str | None) -> Scenario:
     """The scenario with its ``model`` field set (validated: e.g. the ANCF model refuses the
     modal damping law)."""
+    _require_scenario(scenario, "api.select_model")
     return scenario if model is None or model == scenario.model else scenario.replace(model=model)
 
 
@@ -83,8 +93,10 @@ def run(
     the results (``results.npz``, ``summary.json``, ``contactor.csv``) and the plots.
 
     ``progress(t, steps)`` is called as the run advances; a KeyboardInterrupt (raised there or
-    by Ctrl-C) ends the run as ``interrupted`` with everything computed so far.
+    by Ctrl-C) ends the run as ``interrupted`` with everything computed so far. ``scenario``
+    is a :class:`~settether.scenario.Scenario` (a name raises TypeError: ``run(load(name))``).
     """
+    _require_scenario(scenario, "api.run")
     scenario = select_model(scenario, model)
     if scenario.model == "ffrf":
         from settether.model.run import run as run_model
@@ -96,6 +108,15 @@ def run(
         if plots:
             save_plots(result, out)
     return result
+
+
+def _require_scenario(scenario: Any, function: str) -> None:
+    """TypeError naming ``function`` unless ``scenario`` is a Scenario."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(
+            f"{function}: scenario must be a settether.scenario.Scenario, e.g. "
+            f"api.load('quick'), got {type(scenario).__name__} {scenario!r}"
+        )
 
 
 @dataclass(frozen=True, kw_only=True)

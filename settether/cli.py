@@ -296,6 +296,10 @@ def _dask_client(address: str | None):
         return Client(address, timeout=10)
     except OSError as error:
         raise UsageError(f"--scheduler {address!r} cannot be reached: {error}") from error
+    except ValueError as error:  # dask's address parser
+        raise UsageError(
+            f"--scheduler {address!r} is not a scheduler address such as tcp://host:8786: {error}"
+        ) from error
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -343,6 +347,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("settether: interrupted", file=sys.stderr)
         return EXIT_RUN_NOT_COMPLETED
+    except _cache_directory_error() as error:
+        print(f"settether: {error}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _cache_directory_error() -> type[Exception]:
+    """The kernel cache's unusable-directory error, imported only while an exception is being
+    handled (:mod:`derivation.codegen` loads CasADi, which most commands never need)."""
+    from derivation.codegen import CacheDirectoryError
+
+    return CacheDirectoryError
 
 
 if __name__ == "__main__":

@@ -155,6 +155,15 @@ class _Validated:
 
     def __post_init__(self) -> None:
         for f in fields(self):  # type: ignore[arg-type]
+            section = f.default_factory
+            if isinstance(section, type) and not isinstance(getattr(self, f.name), section):
+                key = f"{self._section}.{f.name}" if self._section else f.name
+                value = getattr(self, f.name)
+                raise TypeError(
+                    f"{key} must be a {section.__name__} section, got "
+                    f"{type(value).__name__} {value!r} (change its fields with "
+                    f"with_overrides(scenario, {{'{key}.<field>': value}}))"
+                )
             if not f.metadata:
                 continue
             key = f"{self._section}.{f.name}" if self._section else f.name
@@ -652,6 +661,11 @@ def load_scenario(name_or_path: str | Path = "quick") -> Scenario:
         text = resources.files("settether.scenarios").joinpath(f"{text_name}.toml").read_text()
         stem = text_name
     elif path.suffix == ".toml" or path.exists():
+        if path.is_dir():
+            raise ScenarioError(
+                f"scenario {text_name!r} is a directory; expected a built-in scenario name "
+                f"({', '.join(builtin_names())}) or a TOML file"
+            )
         if not path.is_file():
             raise ScenarioError(f"scenario file {text_name!r} does not exist")
         try:
@@ -683,9 +697,19 @@ def with_overrides(scenario: Scenario, assignments: Mapping[str, Any] | list[str
     (``tether.length=100``, ``spin.profile=linear``; values in TOML syntax, else bare strings),
     or a mapping of keys to values (a string value is parsed the same way, any other value is
     taken as it is: ``{"ffrf.substructures": 6}``)."""
+    if not isinstance(assignments, Mapping | list | tuple):
+        hint = f" (a list of one: [{assignments!r}])" if isinstance(assignments, str) else ""
+        raise TypeError(
+            "overrides must be a list of key=value strings or a mapping of keys to values, "
+            f"got {type(assignments).__name__} {assignments!r}{hint}"
+        )
     if not isinstance(assignments, Mapping):
         pairs: dict[str, str] = {}
         for item in assignments:
+            if not isinstance(item, str):
+                raise TypeError(
+                    f"override {item!r} is of type {type(item).__name__}, not a key=value string"
+                )
             key, sep, value = item.partition("=")
             if not sep or not key.strip():
                 raise ScenarioError(f"override {item!r} is not of the form key=value")
@@ -693,6 +717,10 @@ def with_overrides(scenario: Scenario, assignments: Mapping[str, Any] | list[str
         assignments = pairs
     data = scenario.to_dict()
     for key, value in assignments.items():
+        if not isinstance(key, str):
+            raise TypeError(
+                f"override key {key!r} is of type {type(key).__name__}, not a dotted string"
+            )
         node = data
         parts = key.split(".")
         for part in parts[:-1]:

@@ -106,13 +106,19 @@ def grid(base: Scenario, axes: Mapping[str, Sequence[Any]]) -> list[Scenario]:
 
 def parse_grid(items: Iterable[str]) -> dict[str, list[Any]]:
     """``key=v1,v2,…`` strings (the command line's ``--grid``) as sweep axes (each value in
-    TOML syntax, else a bare string)."""
+    TOML syntax, else a bare string); a key given twice is refused (one axis per key)."""
     axes: dict[str, list[Any]] = {}
     for item in items:
         key, sep, values = item.partition("=")
-        if not sep or not key.strip() or not values.strip():
+        key = key.strip()
+        if not sep or not key or not values.strip():
             raise ScenarioError(f"--grid {item!r} is not of the form key=value1,value2,...")
-        axes[key.strip()] = [parse_value(text.strip()) for text in values.split(",")]
+        if key in axes:
+            raise ScenarioError(
+                f"--grid {key!r} is given twice: list all its values in one --grid "
+                f"{key}=value1,value2,..."
+            )
+        axes[key] = [parse_value(text.strip()) for text in values.split(",")]
     return axes
 
 

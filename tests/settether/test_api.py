@@ -74,3 +74,22 @@ def test_the_readme_example_runs(tmp_path, monkeypatch, capsys):
     exec(compile(example, "README.md", "exec"), {})
     assert (tmp_path / "runs" / "readme-example" / "summary.json").exists()
     assert "completed" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: api.load("quick", "solver.t_end=5"), "got str 'solver.t_end=5' (a list of one"),
+        (lambda: api.load("quick", [123]), "override 123 is of type int, not a key=value string"),
+        (lambda: api.load("quick", 5), "overrides must be a list of key=value strings"),
+        (lambda: api.load("quick", {1: 2}), "override key 1 is of type int"),
+        (lambda: api.load(3), "api.load: name_or_path must be a scenario name or a path"),
+        (lambda: api.run("quick"), "api.run: scenario must be a settether.scenario.Scenario"),
+        (lambda: api.modes("quick"), "scenario must be a settether.scenario.Scenario"),
+        (lambda: api.load("quick").replace(solver=3), "solver must be a Solver section, got int"),
+    ],
+)
+def test_type_mistakes_raise_type_errors_naming_the_argument(call, message):
+    with pytest.raises(TypeError) as info:
+        call()
+    assert message in str(info.value)

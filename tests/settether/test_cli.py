@@ -160,6 +160,10 @@ def test_sweep_writes_an_index_and_resumes(tmp_path, capsys):
         (["--grid", "spin.omega_final"], "key=value1,value2"),
         (["--grid", "spin.omega_final=0.1,-2"], "spin.omega_final"),
         (["--grid", "spin.omega_final=0.1", "--set", "ffrf.substructures=inf"], "not finite"),
+        (
+            ["--grid", "spin.omega_final=0.05", "--grid", "spin.omega_final=0.1,0.2"],
+            "'spin.omega_final' is given twice",
+        ),
     ],
 )
 def test_invalid_sweeps_exit_non_zero_naming_the_key(tmp_path, capsys, arguments, named):
@@ -205,3 +209,26 @@ def test_modes_of_a_tether_too_short_for_beam_theory_is_refused(capsys):
     captured = capsys.readouterr()
     assert status == cli.EXIT_USAGE and captured.out == ""
     assert "tether.length = 1e-06 m is too short for beam theory" in captured.err
+
+
+@pytest.mark.parametrize("address", ["notanaddress", "tcp://:abc", "ftp://host:1"])
+def test_a_scheduler_address_that_does_not_parse_is_a_usage_error(tmp_path, capsys, address):
+    pytest.importorskip("dask.distributed")
+    arguments = ["sweep", "quick", "--grid", "spin.omega_final=0.1", "--scheduler", address]
+    assert cli.main([*arguments, "--out", str(tmp_path / "s")]) == cli.EXIT_USAGE
+    err = capsys.readouterr().err
+    assert f"--scheduler {address!r} is not a scheduler address such as tcp://host:8786" in err
+
+
+@pytest.mark.parametrize("command", [["derive", "quick"], ["run", "quick", "--no-plots"]])
+def test_a_kernel_cache_that_is_a_file_is_a_usage_error(tmp_path, monkeypatch, capsys, command):
+    """$SETTETHER_CACHE naming a file: exit 2 with the variable and the path, before any build."""
+    a_file = tmp_path / "cache"
+    a_file.write_text("")
+    monkeypatch.setenv("SETTETHER_CACHE", str(a_file))
+    out = ["--out", str(tmp_path / "run")] if command[0] == "run" else []
+    assert cli.main([*command, *out]) == cli.EXIT_USAGE
+    assert f"$SETTETHER_CACHE = {str(a_file)!r} is not a directory" in capsys.readouterr().err
+    monkeypatch.setenv("SETTETHER_CACHE", str(a_file / "below"))
+    assert cli.main([*command, *out]) == cli.EXIT_USAGE
+    assert "cannot be created" in capsys.readouterr().err

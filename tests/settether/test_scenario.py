@@ -95,6 +95,10 @@ def test_unknown_top_level_key_and_missing_file(tmp_path):
         scenario_from_dict({"colour": "red"})
     with pytest.raises(ScenarioError, match="does not exist"):
         load_scenario(tmp_path / "absent.toml")
+    (tmp_path / "folder.toml").mkdir()
+    for folder in (tmp_path, tmp_path / "folder.toml"):
+        with pytest.raises(ScenarioError, match="is a directory; expected a built-in scenario"):
+            load_scenario(folder)
     with pytest.raises(ScenarioError, match="unknown scenario 'nope'"):
         load_scenario("nope")
     bad = tmp_path / "bad.toml"

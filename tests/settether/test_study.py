@@ -45,6 +45,8 @@ def test_parse_grid():
     }
     with pytest.raises(ScenarioError, match="key=value1,value2"):
         study.parse_grid(["spin.omega_final"])
+    with pytest.raises(ScenarioError, match="'spin.omega_final' is given twice"):
+        study.parse_grid(["spin.omega_final=0.05,0.1", " spin.omega_final =0.2"])
 
 
 def test_sweep_runs_resumes_and_matches_a_single_run(tmp_path):
