@@ -18,7 +18,10 @@ entry or the new complete entry, never a half-written library. Library names are
 build because a process cannot ``dlopen`` a rebuilt library under a path it already loaded.
 A manifest that does not parse, names another key, or lists a file whose digest differs, and
 a library that fails to load, all count as a miss: the entry is rebuilt. Two processes
-building the same entry at once both succeed; the last manifest written wins.
+building the same entry at once both succeed; the last manifest written wins. A build
+deletes the files of the manifest it replaces and, once older than :data:`STALE_SECONDS`,
+what a killed build (its ``build-*`` folder, its libraries) or the loser of a race (files no
+manifest lists) left in the entry.
 
 Without a C compiler the kernels are CasADi's in-process SX Functions (slower, not cached),
 announced by one :class:`CompilerMissingWarning` per load.
@@ -51,6 +54,11 @@ COMPILER_ENV = "CC"
 LAYOUT_VERSION = 1
 
 _MANIFEST = "manifest.json"
+#: age (s) after which a ``build-*`` folder or a library or array file that the manifest does
+#: not name counts as left by a killed build or a lost race and is deleted by the next build
+#: of its entry; a build takes 10–30 s (minutes on a loaded machine), so a younger one may
+#: belong to a build still running in another process
+STALE_SECONDS = 3600.0
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
@@ -302,6 +310,7 @@ def _build_entry(
         os.replace(manifest_tmp, entry / _MANIFEST)
     if previous is not None:
         _remove_files(entry, previous)
+    _remove_stale(entry, manifest, time.time())
 
 
 def _load_entry(entry: Path, key: str, *, reused: bool = True) -> LoadedKernels | None:
@@ -345,14 +354,32 @@ def _read_manifest(entry: Path) -> dict | None:
 def _remove_files(entry: Path, manifest: dict) -> None:
     """Delete the files a replaced manifest listed (best effort: a file may be gone already,
     or, on Windows, still loaded by another process)."""
+    for name in _listed_files(manifest):
+        try:
+            (entry / name).unlink()
+        except OSError:
+            pass
+
+
+def _listed_files(manifest: dict) -> set[str]:
+    """The file names (in the entry) a manifest lists."""
     names = [item.get("file") for item in manifest.get("kernels", {}).values()]
     names.append(manifest.get("arrays", {}).get("file"))
-    for name in names:
-        if isinstance(name, str) and os.sep not in name:
-            try:
-                (entry / name).unlink()
-            except OSError:
-                pass
+    return {name for name in names if isinstance(name, str) and os.sep not in name}
+
+
+def _remove_stale(entry: Path, manifest: dict, now: float) -> None:
+    """Delete the ``build-*`` folders and the ``.so``/``.npz`` files of ``entry`` that
+    ``manifest`` does not list and that are older than :data:`STALE_SECONDS` (best effort)."""
+    listed = _listed_files(manifest)
+    for path in entry.iterdir():
+        build = path.name.startswith("build-") and path.is_dir()
+        product = path.suffix in (".so", ".npz") and path.is_file() and path.name not in listed
+        try:
+            if (build or product) and now - path.stat().st_mtime > STALE_SECONDS:
+                shutil.rmtree(path) if build else path.unlink()
+        except OSError:
+            pass
 
 
 def _sha256(path: Path) -> str:

@@ -6,13 +6,14 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from derivation.codegen import CompileOptions, cache_key, load_or_build
+from derivation.codegen import STALE_SECONDS, CompileOptions, cache_key, load_or_build
 
 OPTIONS = CompileOptions(flags=("-O1",))
 ROOT = Path(__file__).resolve().parents[2]
@@ -155,3 +156,35 @@ def test_two_processes_building_at_once(cache):
     after = load("shared", builder)
     assert after.reused and builder.calls == 0
     check(after)
+
+
+def test_a_build_removes_what_killed_builds_and_lost_races_left(cache):
+    """A killed build leaves its build-* folder and the libraries it had moved in; the loser of
+    a race leaves files no manifest names. The next build of the entry deletes those older
+    than STALE_SECONDS and keeps younger ones (a build may be running in another process)."""
+    builder = CountingBuilder()
+    loaded = load("k1", builder)
+    entry = cache / "k1"
+    library = Path(loaded.records["cubic"].path)
+    arrays = entry / manifest(cache, "k1")["arrays"]["file"]
+    killed = entry / "build-killed"
+    killed.mkdir()
+    (killed / "cubic.c").write_text("/* generated */")
+    stale = [killed, entry / "cubic-0123456789ab.so", entry / "arrays-0123456789ab.npz"]
+    stale[1].write_bytes(library.read_bytes())
+    stale[2].write_bytes(arrays.read_bytes())
+    young = [entry / "cubic-fedcba987654.so", entry / "build-running"]
+    young[0].write_bytes(library.read_bytes())
+    young[1].mkdir()
+    old = time.time() - STALE_SECONDS - 60
+    for path in stale:
+        os.utime(path, (old, old))
+    rebuilt = load("k1", builder, force=True)
+    check(rebuilt)
+    assert [path.exists() for path in stale] == [False, False, False]
+    assert [path.exists() for path in young] == [True, True]
+    assert not library.exists() and not arrays.exists()  # the replaced manifest's files
+    listed = {Path(record.path).name for record in rebuilt.records.values()}
+    listed.add(manifest(cache, "k1")["arrays"]["file"])
+    left = {path.name for path in entry.iterdir()}
+    assert left == listed | {"manifest.json"} | {path.name for path in young}
