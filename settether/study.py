@@ -186,31 +186,50 @@ def run_sweep(
     payloads = [s.to_dict() for s in scenarios]
     rows: list[dict[str, Any] | None] = [None] * len(payloads)
 
-    def finish(i: int, summary: dict[str, Any]) -> None:
-        rows[i] = summary
+    def write_index() -> None:
         done = [row for row in rows if row is not None]
         (root / INDEX).write_text(json.dumps(json_ready({"cases": done}), indent=1) + "\n")
+
+    def finish(i: int, summary: dict[str, Any]) -> None:
+        rows[i] = summary
+        write_index()
         if on_done is not None:
             on_done(summary)
 
     with terminate_as_interrupt():
-        if client is not None:
-            from dask.distributed import as_completed as dask_completed
-
-            futures = [client.submit(run_one, p, str(root), plots, pure=False) for p in payloads]
-            index = {f.key: i for i, f in enumerate(futures)}
-            try:
-                for future in dask_completed(futures):
-                    finish(index[future.key], future.result())
-            except BaseException:
-                client.cancel(futures)
-                raise
-        elif workers == 1:
-            for i, payload in enumerate(payloads):
-                finish(i, run_one(payload, str(root), plots))
-        else:
-            _run_on_pool(payloads, str(root), plots, workers, finish)
+        try:
+            _run_cases(payloads, str(root), plots, workers, client, finish)
+        except KeyboardInterrupt:
+            write_index()  # once more: the interrupt may have cut a write of it short
+            raise
     return [row for row in rows if row is not None]
+
+
+def _run_cases(
+    payloads: Sequence[Mapping[str, Any]],
+    root: str,
+    plots: bool,
+    workers: int,
+    client: Any,
+    finish: Callable[[int, dict[str, Any]], None],
+) -> None:
+    """Run the cases on ``client``, on ``workers`` local processes, or in this process."""
+    if client is not None:
+        from dask.distributed import as_completed as dask_completed
+
+        futures = [client.submit(run_one, p, root, plots, pure=False) for p in payloads]
+        index = {f.key: i for i, f in enumerate(futures)}
+        try:
+            for future in dask_completed(futures):
+                finish(index[future.key], future.result())
+        except BaseException:
+            client.cancel(futures)
+            raise
+    elif workers == 1:
+        for i, payload in enumerate(payloads):
+            finish(i, run_one(payload, root, plots))
+    else:
+        _run_on_pool(payloads, root, plots, workers, finish)
 
 
 def _run_in_worker(scenario_dict: Mapping[str, Any], root: str, plots: bool) -> dict[str, Any]:
