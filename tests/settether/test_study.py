@@ -150,16 +150,19 @@ def test_resume_runs_again_a_case_whose_files_are_damaged(tmp_path, name, damage
     assert study.completed_summary(folder)["contactor_final"] == first[1]["contactor_final"]
 
 
-def _children(pid):
-    """Process ids whose parent is ``pid`` (Linux /proc)."""
-    found = []
+def _descendants(pid):
+    """Process ids descending from ``pid`` (Linux /proc): the workers, and a fork server's."""
+    parents = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            fields = stat.read_text().rpartition(")")[2].split()
-        except OSError:
+            parents[int(stat.parent.name)] = int(stat.read_text().rpartition(")")[2].split()[1])
+        except (OSError, IndexError, ValueError):
             continue
-        if int(fields[1]) == pid:
-            found.append(int(stat.parent.name))
+    found, frontier = [], [pid]
+    while frontier:
+        children = [child for child, parent in parents.items() if parent in frontier]
+        found += children
+        frontier = children
     return found
 
 
@@ -208,8 +211,8 @@ def test_sigterm_stops_a_sweep_on_two_workers_like_ctrl_c(tmp_path):
             if len(finished) == 2 and started:
                 break
             time.sleep(0.2)
-        workers = _children(sweep.pid)
-        assert len(workers) == 2
+        workers = _descendants(sweep.pid)
+        assert len(workers) >= 2
         sweep.send_signal(signal.SIGTERM)
         assert sweep.wait(timeout=120) == 1, log.read_text()
         assert "settether: interrupted" in log.read_text()
