@@ -18,7 +18,10 @@ entry or the new complete entry, never a half-written library. Library names are
 build because a process cannot ``dlopen`` a rebuilt library under a path it already loaded.
 A manifest that does not parse, names another key, or lists a file whose digest differs, and
 a library that fails to load, all count as a miss: the entry is rebuilt. Two processes
-building the same entry at once both succeed; the last manifest written wins.
+building the same entry at once both succeed; the last manifest written wins. A build
+deletes the files of the manifest it replaces and, once older than :data:`STALE_SECONDS`,
+what a killed build (its ``build-*`` folder, its libraries) or the loser of a race (files no
+manifest lists) left in the entry.
 
 Without a C compiler the kernels are CasADi's in-process SX Functions (slower, not cached),
 announced by one :class:`CompilerMissingWarning` per load.
@@ -51,11 +54,21 @@ COMPILER_ENV = "CC"
 LAYOUT_VERSION = 1
 
 _MANIFEST = "manifest.json"
+#: age (s) after which a ``build-*`` folder or a library or array file that the manifest does
+#: not name counts as left by a killed build or a lost race and is deleted by the next build
+#: of its entry; a build takes 10–30 s (minutes on a loaded machine), so a younger one may
+#: belong to a build still running in another process
+STALE_SECONDS = 3600.0
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 class CompilationError(RuntimeError):
     """The C compiler failed; the message carries the compiler's own output."""
+
+
+class CacheDirectoryError(RuntimeError):
+    """The cache root (``$SETTETHER_CACHE`` or the default) is not a directory and cannot be
+    made one; the message names the variable and the path."""
 
 
 class CompilerMissingWarning(RuntimeWarning):
@@ -133,6 +146,24 @@ def cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "settether"
 
 
+def usable_cache_dir() -> Path:
+    """:func:`cache_dir`, created if absent, or :class:`CacheDirectoryError` naming
+    ``$SETTETHER_CACHE`` and the path when it is a file or cannot be created."""
+    root = cache_dir()
+    where = (
+        f"${CACHE_ENV} = {str(root)!r}"
+        if os.environ.get(CACHE_ENV)
+        else f"the kernel cache {str(root)!r} (${CACHE_ENV} selects another directory)"
+    )
+    if root.exists() and not root.is_dir():
+        raise CacheDirectoryError(f"{where} is not a directory")
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CacheDirectoryError(f"{where} cannot be created: {error}") from error
+    return root
+
+
 def source_fingerprint() -> str:
     """SHA-256 of the source text of every module of the ``derivation`` package."""
     digest = hashlib.sha256()
@@ -183,6 +214,8 @@ def load_or_build(
     ------
     CompilationError
         When the compiler is present but fails.
+    CacheDirectoryError
+        When the cache root is not a directory and cannot be made one (before any build).
     """
     compiler = options.executable()
     if compiler is None:
@@ -199,7 +232,7 @@ def load_or_build(
             arrays=dict(arrays),
             compiled=False,
         )
-    entry = cache_dir() / key
+    entry = usable_cache_dir() / key
     if not force:
         loaded = _load_entry(entry, key)
         if loaded is not None:
@@ -277,6 +310,7 @@ def _build_entry(
         os.replace(manifest_tmp, entry / _MANIFEST)
     if previous is not None:
         _remove_files(entry, previous)
+    _remove_stale(entry, manifest, time.time())
 
 
 def _load_entry(entry: Path, key: str, *, reused: bool = True) -> LoadedKernels | None:
@@ -320,14 +354,32 @@ def _read_manifest(entry: Path) -> dict | None:
 def _remove_files(entry: Path, manifest: dict) -> None:
     """Delete the files a replaced manifest listed (best effort: a file may be gone already,
     or, on Windows, still loaded by another process)."""
+    for name in _listed_files(manifest):
+        try:
+            (entry / name).unlink()
+        except OSError:
+            pass
+
+
+def _listed_files(manifest: dict) -> set[str]:
+    """The file names (in the entry) a manifest lists."""
     names = [item.get("file") for item in manifest.get("kernels", {}).values()]
     names.append(manifest.get("arrays", {}).get("file"))
-    for name in names:
-        if isinstance(name, str) and os.sep not in name:
-            try:
-                (entry / name).unlink()
-            except OSError:
-                pass
+    return {name for name in names if isinstance(name, str) and os.sep not in name}
+
+
+def _remove_stale(entry: Path, manifest: dict, now: float) -> None:
+    """Delete the ``build-*`` folders and the ``.so``/``.npz`` files of ``entry`` that
+    ``manifest`` does not list and that are older than :data:`STALE_SECONDS` (best effort)."""
+    listed = _listed_files(manifest)
+    for path in entry.iterdir():
+        build = path.name.startswith("build-") and path.is_dir()
+        product = path.suffix in (".so", ".npz") and path.is_file() and path.name not in listed
+        try:
+            if (build or product) and now - path.stat().st_mtime > STALE_SECONDS:
+                shutil.rmtree(path) if build else path.unlink()
+        except OSError:
+            pass
 
 
 def _sha256(path: Path) -> str:
