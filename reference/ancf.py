@@ -235,9 +235,8 @@ class Element:
         #: global (row, column) of every entry of the stacked element blocks
         self.block_rows = np.repeat(self.dofs, ELEMENT_SIZE, axis=1).ravel()
         self.block_cols = np.tile(self.dofs, (1, ELEMENT_SIZE)).ravel()
-        self._C3 = np.einsum("pab,ij->paibj", self.C, np.eye(3)).reshape(
-            len(self.W), ELEMENT_SIZE, ELEMENT_SIZE
-        )
+        self._C64 = self.C.reshape(len(self.W), 64)
+        self._C_rows = self.C.reshape(len(self.W) * 8, 8)
         self.s0 = np.zeros((n_el, len(self.W)))
 
     def _element_mass_and_load(
@@ -259,10 +258,26 @@ class Element:
         """Element vectors (n_el, 24)."""
         return q[self.dofs]
 
+    def _slots(self, q: np.ndarray) -> np.ndarray:
+        """The element vectors slot-major, (8, n_el, 3): slot a of element e is the 3-vector
+        a mod 4 of node e + a div 4."""
+        nodes = q[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, 4, 3).transpose(1, 0, 2)
+        return np.concatenate([nodes[:, :-1], nodes[:, 1:]])
+
+    def _points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A_p e = (C_p ⊗ I₃) e at every point and element, (P, 8, n_el, 3) (one matrix
+        product), and the measures m_p = ½ eᵀ A_p e, (n_el, P)."""
+        G = (self._C_rows @ X.reshape(8, -1)).reshape(len(self.W), 8, self.n_el, 3)
+        return G, 0.5 * np.einsum("aek,paek->ep", X, G)
+
+    def _form_force(self, X: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """−Σ_p weights_ep A_p e, assembled globally: the force of Σ_p weights_ep m_p."""
+        forms = (weights @ self._C64).reshape(self.n_el, 8, 8)
+        return -self._scatter(np.matmul(forms, X.transpose(1, 0, 2)))
+
     def measures(self, q: np.ndarray) -> np.ndarray:
         """m_p(e) = ½ eᵀ A_p e at every element and quadrature point, (n_el, P)."""
-        E = self.elements(q).reshape(self.n_el, 8, 3)
-        return 0.5 * np.einsum("eak,pab,ebk->ep", E, self.C, E)
+        return self._points(self._slots(q))[1]
 
     def set_stress_free(self, q0: np.ndarray) -> None:
         """Take q0 as the stress-free configuration (s = m(q) − m(q0))."""
@@ -279,13 +294,14 @@ class Element:
         return self._scatter(np.broadcast_to(e, (self.n_el, ELEMENT_SIZE)))
 
     def _scatter(self, v: np.ndarray) -> np.ndarray:
+        """Sum element vectors (n_el, 24) or (n_el, 8, 3) into a global vector: element i's
+        halves on nodes i and i + 1."""
         out = np.zeros(self.n_q)
-        np.add.at(out, self.dofs.ravel(), v.ravel())
+        nodes = out[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, NODE_SIZE)
+        v = v.reshape(self.n_el, ELEMENT_SIZE)
+        nodes[:-1] += v[:, :NODE_SIZE]
+        nodes[1:] += v[:, NODE_SIZE:]
         return out
-
-    def _gradients(self, e: np.ndarray) -> np.ndarray:
-        """A_p e for every element and point, (n_el, P, 24)."""
-        return np.tensordot(e, self._C3, axes=([1], [2]))
 
     def _gram(self, weights: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Σ_p weights_ep a_epi b_epj, (n_el, 24, 24)."""
@@ -293,16 +309,32 @@ class Element:
 
     def _forms(self, weights: np.ndarray) -> np.ndarray:
         """Σ_p weights_ep A_p, (n_el, 24, 24)."""
-        return np.tensordot(weights, self._C3, axes=([1], [0]))
+        forms = (weights @ self._C64).reshape(self.n_el, 8, 8)
+        out = np.zeros((self.n_el, 8, 3, 8, 3))
+        for k in range(3):
+            out[:, :, k, :, k] = forms
+        return out.reshape(self.n_el, ELEMENT_SIZE, ELEMENT_SIZE)
 
     def state(self, q: np.ndarray) -> ElasticState:
         """Strain energy, elastic force and the per-point gradients at q."""
-        e = self.elements(q)
-        g = self._gradients(e)
-        s = 0.5 * np.einsum("ei,epi->ep", e, g) - self.s0
-        U = 0.5 * float(np.sum((s * s) @ self.W))
-        Qe = -self._scatter(np.einsum("ep,epi->ei", s * self.W, g))
-        return ElasticState(U=U, Qe=Qe, g=g, s=s)
+        X = self._slots(q)
+        G, m = self._points(X)
+        s = m - self.s0
+        sw = s * self.W
+        U = 0.5 * float(np.sum(s * sw))
+        g = G.transpose(2, 0, 1, 3).reshape(self.n_el, len(self.W), ELEMENT_SIZE)
+        return ElasticState(U=U, Qe=self._form_force(X, sw), g=g, s=s)
+
+    def force(self, q: np.ndarray, qd: np.ndarray, beta: float) -> np.ndarray:
+        """Q_e + Q_d, the elastic and Kelvin–Voigt forces of :meth:`state` and
+        :meth:`damping` (β the Kelvin–Voigt time, s; 0 for none) without the per-point
+        gradients the tangent needs: Q = −Σ_p W (s + β ṡ) A_p e with ṡ_p = ėᵀ A_p e."""
+        X = self._slots(q)
+        G, m = self._points(X)
+        strain = m - self.s0
+        if beta > 0.0:
+            strain = strain + beta * np.einsum("aek,paek->ep", self._slots(qd), G)
+        return self._form_force(X, strain * self.W)
 
     def matrix(self, blocks: np.ndarray) -> sp.csc_matrix:
         """Assemble element blocks (n_el, 24, 24) into a global n_q × n_q matrix."""
@@ -323,12 +355,12 @@ class Element:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Kelvin–Voigt force Q_d = −β Σ W g (g·ė) and the element blocks of its Jacobians
         −∂Q_d/∂q and −∂Q_d/∂q̇ (= βK_m); the dissipation rate is −Q_d·q̇ (W)."""
-        ed = self.elements(qd)
-        sd = np.einsum("epi,ei->ep", st.g, ed)
+        sd = np.einsum("epi,ei->ep", st.g, self.elements(qd))
         Qd = -beta * self._scatter(np.einsum("ep,epi->ei", sd * self.W, st.g))
         W = np.broadcast_to(self.W, st.s.shape)
         Cd = beta * self._gram(W, st.g, st.g)
-        Kd = beta * (self._gram(W, st.g, self._gradients(ed)) + self._forms(sd * self.W))
+        gd = self._points(self._slots(qd))[0].transpose(2, 0, 1, 3).reshape(st.g.shape)
+        Kd = beta * (self._gram(W, st.g, gd) + self._forms(sd * self.W))
         return Qd, Kd, Cd
 
     def energy_by_measure(self, st: ElasticState, dq: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Generalized-α for constrained mechanical systems (Chung & Hulbert, J. Appl. Mech. 60,
-1993; index-3 form of Arnold & Brüls, Multibody Syst. Dyn. 18, 2007), Newton on a sparse
-tangent.
+1993; index-3 form of Arnold & Brüls, Multibody Syst. Dyn. 18, 2007), Newton on a band
+tangent kept across steps.
 
 The system M q̈ + Φ_qᵀ λ = Q(q, q̇, t), Φ(q, t) = 0 (M constant) is advanced with the
 pseudo-acceleration a:
@@ -11,13 +11,21 @@ pseudo-acceleration a:
 
 and the equations of motion and the position constraints hold at t_{n+1}. The unknowns are
 q_{n+1}, λ_{n+1}; ∂q̇/∂q = γ' = γ/(hβ), ∂q̈/∂q = β' = (1 − α_m)/(h² β (1 − α_f)). Newton's
-matrix [[β'M + γ'C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]] with K_t = −∂Q/∂q, C_t = −∂Q/∂q̇,
-factorised sparse (SuperLU). The integrator knows no beam: any object with the methods of
-:class:`System` will do.
+matrix [[β'M + γ'C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]] with K_t = −∂Q/∂q, C_t = −∂Q/∂q̇.
+
+Modified Newton (Deuflhard, Newton Methods for Nonlinear Problems, Springer 2004, §2.1.4;
+Hairer & Wanner, Solving ODEs II, §IV.8): the factorised matrix of an earlier iterate, often
+of an earlier step, is reused while the iteration contracts, θ_k = ‖Δq_k‖/‖Δq_{k−1}‖ ≤
+``Parameters.contraction``; otherwise it is refactorised at the current iterate. The
+converged q_{n+1} solves the same equations as with a fresh matrix in every iteration: the
+matrix only changes the path, the stopping test bounds what is left of the error
+(θ/(1 − θ)‖Δq‖ for a contracting iteration). The integrator knows no beam: any object with
+the methods of :class:`System` will do.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Protocol
 
@@ -25,7 +33,26 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["System", "Parameters", "State", "NewtonError", "initial_state", "step", "advance"]
+__all__ = [
+    "System",
+    "Factorisation",
+    "Parameters",
+    "State",
+    "NewtonMatrix",
+    "NewtonError",
+    "initial_state",
+    "predict",
+    "step",
+    "advance",
+]
+
+
+class Factorisation(Protocol):
+    """A factorised Newton matrix."""
+
+    def solve(self, rhs: np.ndarray, t: float) -> np.ndarray:
+        """x with A x = rhs for an iterate at time t (a system with a symmetry may map the
+        matrix factorised at an earlier time to t, e.g. turn it with a rotating drive)."""
 
 
 class System(Protocol):
@@ -37,10 +64,15 @@ class System(Protocol):
     def generalized_force(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
         """Q(q, q̇, t)."""
 
-    def newton_system(
+    def newton_residual(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, lam: np.ndarray, t: float
+    ) -> np.ndarray:
+        """[M q̈ + Φ_qᵀ λ − Q(q, q̇, t); Φ(q, t)]."""
+
+    def newton_factor(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
-    ) -> tuple[np.ndarray, sp.spmatrix, sp.spmatrix]:
-        """Q, Φ_q and [[bp M + gp C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]] (CSC)."""
+    ) -> Factorisation:
+        """The factorised [[bp M + gp C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]]."""
 
     def constraints(self, q: np.ndarray, t: float) -> np.ndarray:
         """Φ(q, t)."""
@@ -64,6 +96,9 @@ class Parameters:
     position_scale: float = 1.0
     #: Newton iteration limit per step
     max_iterations: int = 30
+    #: largest contraction θ = ‖Δq_k‖/‖Δq_{k−1}‖ accepted before the Newton matrix is
+    #: refactorised at the current iterate
+    contraction: float = 0.1
 
     @property
     def alpha_m(self) -> float:
@@ -94,6 +129,22 @@ class State:
     a: np.ndarray
     #: Lagrange multipliers λ
     lam: np.ndarray
+    #: (t, a, λ) of up to two earlier steps, the latest first (the predictor's history)
+    past: tuple[tuple[float, np.ndarray, np.ndarray], ...] = ()
+
+
+def predict(s: State, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted a and λ at t: the polynomial through the current and the (up to two)
+    earlier steps' values (Lagrange), quadratic once two are known. a is smooth in time (q̈
+    at a shifted time, Arnold & Brüls 2007), so the predictor's error in q = base + h²β a
+    falls from O(h³) (constant a) to O(h⁵); it changes the iterations, not the solution."""
+    points = [(s.t, s.a, s.lam), *s.past]
+    a, lam = np.zeros_like(s.a), np.zeros_like(s.lam)
+    for i, (ti, ai, li) in enumerate(points):
+        weight = math.prod((t - tj) / (ti - tj) for j, (tj, _, _) in enumerate(points) if j != i)
+        a += weight * ai
+        lam += weight * li
+    return a, lam
 
 
 class NewtonError(RuntimeError):
@@ -114,60 +165,127 @@ def initial_state(system: System, q: np.ndarray, qd: np.ndarray, t: float) -> St
     return State(t=t, q=q.copy(), qd=qd.copy(), qdd=qdd, a=qdd.copy(), lam=sol[system.n_q :])
 
 
-def step(system: System, s: State, h: float, p: Parameters) -> tuple[State, int]:
+class NewtonMatrix:
+    """The factorised Newton matrix kept across iterations and steps (modified Newton), with
+    the (β', γ') it was built for; ``factorisations`` counts the refactorisations."""
+
+    def __init__(self) -> None:
+        self.factor: Factorisation | None = None
+        self.coefficients = (math.nan, math.nan)
+        self.factorisations = 0
+
+    def refresh(
+        self,
+        system: System,
+        q: np.ndarray,
+        qd: np.ndarray,
+        lam: np.ndarray,
+        t: float,
+        bp: float,
+        gp: float,
+    ) -> None:
+        """Factorise the Newton matrix at the iterate (q, q̇, λ)."""
+        self.factor = system.newton_factor(q, qd, lam, t, bp, gp)
+        self.coefficients = (bp, gp)
+        self.factorisations += 1
+
+
+def _converged(norm: float, theta: float, tolerance: float) -> bool:
+    """Whether the correction ‖Δq_k‖ = norm and the remaining error θ/(1 − θ)‖Δq_k‖
+    estimated from the contraction θ are both within the tolerance."""
+    return norm <= tolerance and theta < 1.0 and norm * theta <= tolerance * (1.0 - theta)
+
+
+def step(
+    system: System, s: State, h: float, p: Parameters, newton: NewtonMatrix | None = None
+) -> tuple[State, int]:
     """One step of size h; returns the new state and the Newton iterations used.
+
+    ``newton`` carries the factorised Newton matrix from step to step (a fresh one is
+    factorised at the predictor when it is None or was built for another h). Newton stops
+    when the correction ‖Δq‖ and the estimated remaining error θ/(1 − θ)‖Δq‖ are both
+    within ``p.tolerance · p.position_scale`` (θ = 0 with a matrix factorised at this iterate,
+    as in full Newton; an old matrix's θ is measured, so it needs two corrections); an old
+    matrix whose correction fails that test and shrank by less than ``p.contraction`` is
+    refactorised at the iterate.
 
     Raises
     ------
     NewtonError if Newton does not converge in ``p.max_iterations`` or produces NaN.
     """
+    newton = newton or NewtonMatrix()
     am, af, gamma, beta = p.alpha_m, p.alpha_f, p.gamma, p.beta
     t = s.t + h
     base = s.q + h * s.qd + h * h * (0.5 - beta) * s.a
     bp = (1.0 - am) / (h * h * beta * (1.0 - af))
     gp = gamma / (h * beta)
-    q = base + h * h * beta * s.a
-    lam = s.lam.copy()
+    a_predicted, lam = predict(s, t)
+    q = base + h * h * beta * a_predicted
     n = system.n_q
+    tol = p.tolerance * p.position_scale
+    fresh = newton.coefficients != (bp, gp)
+    previous = math.inf
     for it in range(1, p.max_iterations + 1):
         a = (q - base) / (h * h * beta)
         qd = s.qd + h * (1.0 - gamma) * s.a + h * gamma * a
         qdd = ((1.0 - am) * a + am * s.a - af * s.qdd) / (1.0 - af)
-        Q, J, A = system.newton_system(q, qd, lam, t, bp, gp)
-        r = system.M @ qdd + J.T @ lam - Q
-        dx = spla.splu(A).solve(-np.concatenate([r, system.constraints(q, t)]))
+        r = system.newton_residual(q, qd, qdd, lam, t)
+        if fresh:
+            newton.refresh(system, q, qd, lam, t, bp, gp)
+        dx = newton.factor.solve(-r, t)
+        norm = float(np.max(np.abs(dx[:n])))
+        # the contraction θ: 0 for a matrix factorised at this iterate (Newton's quadratic
+        # convergence), measured from the second correction on, unknown (∞) before
+        theta = 0.0 if fresh else norm / previous if previous < math.inf else math.inf
+        if previous < math.inf and theta > p.contraction and not _converged(norm, theta, tol):
+            # the old matrix contracts too slowly here: refactorise at this iterate
+            newton.refresh(system, q, qd, lam, t, bp, gp)
+            dx = newton.factor.solve(-r, t)
+            norm = float(np.max(np.abs(dx[:n])))
+            theta = norm / previous
         if not np.all(np.isfinite(dx)):
             raise NewtonError(t, f"Newton produced non-finite values at t = {t:.6g} s")
+        fresh = False
         q = q + dx[:n]
         lam = lam + dx[n:]
-        if np.max(np.abs(dx[:n])) <= p.tolerance * p.position_scale:
+        if _converged(norm, theta, tol):
             a = (q - base) / (h * h * beta)
             qd = s.qd + h * (1.0 - gamma) * s.a + h * gamma * a
             qdd = ((1.0 - am) * a + am * s.a - af * s.qdd) / (1.0 - af)
-            return State(t=t, q=q, qd=qd, qdd=qdd, a=a, lam=lam), it
+            past = ((s.t, s.a, s.lam), *s.past[:1])
+            return State(t=t, q=q, qd=qd, qdd=qdd, a=a, lam=lam, past=past), it
+        previous = norm
     raise NewtonError(
         t, f"Newton did not converge in {p.max_iterations} iterations at t = {t:.6g} s"
     )
 
 
 def advance(
-    system: System, s: State, h: float, p: Parameters, *, max_halvings: int
+    system: System,
+    s: State,
+    h: float,
+    p: Parameters,
+    *,
+    max_halvings: int,
+    newton: NewtonMatrix | None = None,
 ) -> tuple[list[State], int, int]:
     """Advance by h, halving the step (recursively, up to ``max_halvings`` levels) where
     Newton fails. Returns the states reached (the last at s.t + h), the iterations and the
-    halvings used.
+    halvings used. ``newton`` as in :func:`step`.
 
     Raises
     ------
     NewtonError when even the smallest allowed step fails.
     """
+    newton = newton or NewtonMatrix()
     try:
-        new, its = step(system, s, h, p)
+        new, its = step(system, s, h, p, newton)
         return [new], its, 0
     except NewtonError:
         if max_halvings == 0:
             raise
-    first, its1, hv1 = advance(system, s, h / 2, p, max_halvings=max_halvings - 1)
-    second, its2, hv2 = advance(system, first[-1], h / 2, p, max_halvings=max_halvings - 1)
+    half = {"max_halvings": max_halvings - 1, "newton": newton}
+    first, its1, hv1 = advance(system, s, h / 2, p, **half)
+    second, its2, hv2 = advance(system, first[-1], h / 2, p, **half)
     end = replace(second[-1], t=s.t + h)
     return first + second[:-1] + [end], its1 + its2, 1 + hv1 + hv2

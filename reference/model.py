@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from reference.ancf import Quadrature, SectionInertia, SectionStiffness
-from reference.genalpha import NewtonError, Parameters, advance, initial_state
+from reference.genalpha import NewtonError, NewtonMatrix, Parameters, advance, initial_state
 from reference.modes import beam_modes
 from reference.tether import Beam, Drive, TipBody, arc_coordinates, straight_coordinates
 from settether import analytic
@@ -173,8 +173,10 @@ def run(
     n_steps = int(math.ceil(solver.t_end / solver.dt - 1e-9))
     h = solver.t_end / n_steps
     pending = sorted(out.snapshot_times)
+    newton = NewtonMatrix()
     stats = {
         "newton_iterations": 0,
+        "factorisations": 0,
         "halvings": 0,
         "elements": beam.n_el,
         "kelvin_voigt_time": beam.beta,
@@ -201,10 +203,11 @@ def run(
     try:
         for k in range(1, n_steps + 1):
             states, its, halvings = advance(
-                beam, state, h, params, max_halvings=solver.max_halvings
+                beam, state, h, params, max_halvings=solver.max_halvings, newton=newton
             )
             stats["newton_iterations"] += its
             stats["halvings"] += halvings
+            stats["factorisations"] = newton.factorisations
             for new in states:
                 _book(beam, state, new, ledger)
                 state = new

@@ -36,6 +36,7 @@ from reference.ancf import (
     SectionStiffness,
     hermite_shapes,
 )
+from reference.band import BandLU, BandPattern
 from reference.sparse import Pattern
 
 __all__ = ["TipBody", "Drive", "Beam", "arc_coordinates", "straight_coordinates"]
@@ -80,9 +81,11 @@ class Drive:
     acceleration: Callable[[float], float]
 
     def _rotations(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """R, dR/dθ, d²R/dθ² (Rodrigues)."""
+        """R, dR/dθ, d²R/dθ² at θ(t) (Rodrigues)."""
+        return self._rodrigues(self.angle(t))
+
+    def _rodrigues(self, th: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a = np.asarray(self.axis, dtype=float)
-        th = self.angle(t)
         c, s = math.cos(th), math.sin(th)
         cross = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
         aa = np.outer(a, a)
@@ -90,6 +93,10 @@ class Drive:
         dR = -s * np.eye(3) + c * cross + s * aa
         d2R = -c * np.eye(3) - s * cross + c * aa
         return R, dR, d2R
+
+    def turn(self, angle: float) -> np.ndarray:
+        """The rotation by ``angle`` (rad) about the axis."""
+        return self._rodrigues(angle)[0]
 
     def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """g, ġ, g̈ of the 9 driven coordinates [r_0, d_u,0, d_w,0]."""
@@ -128,6 +135,36 @@ def arc_coordinates(n_el: int, length: float, kappa: float, plane: str) -> np.nd
     d_u, d_w = (normal, fixed) if plane == "u" else (fixed, normal)
     nodes = np.hstack([r, t, d_u, d_w])
     return np.concatenate([nodes.ravel(), t[-1]])
+
+
+class CorotatedLU:
+    """The band LU of the Newton matrix factorised at time t_f, applied at a later t in the
+    frame turned with the drive.
+
+    Every term of the matrix is objective: the element's strain measures, the mass (M ⊗ I₃
+    on the coordinate 3-vectors), the bilinear constraints and the drive's (whose reactions
+    are 3-vectors), so A(R q) = T A(q) Tᵀ with T turning every coordinate 3-vector and the
+    drive's three reaction 3-vectors by R and leaving the scalar multipliers. Near a rigid
+    turn of the state R = R(θ(t)) R(θ(t_f))ᵀ, A(q)⁻¹ ≈ T A(q_f)⁻¹ Tᵀ: the old factors hold in
+    the turning frame although the axially stiff tether turns by θ̇Δt, which alone would
+    spoil the contraction of the unturned factors (EA/h ≈ 3000 β'ρAh on the SET).
+    """
+
+    def __init__(self, lu: BandLU, drive: Drive, t: float, vectors: int) -> None:
+        self._lu, self._drive, self._vectors = lu, drive, vectors
+        self._angle = drive.angle(t)
+        self._turn = (t, np.eye(3))
+
+    def solve(self, rhs: np.ndarray, t: float) -> np.ndarray:
+        """x with T A(q_f) Tᵀ x = rhs (A(q_f) the factorised matrix)."""
+        if self._turn[0] != t:
+            self._turn = (t, self._drive.turn(self._drive.angle(t) - self._angle))
+        R, m = self._turn[1], self._vectors
+        turned = rhs.copy()
+        turned[:m] = (rhs[:m].reshape(-1, 3) @ R).ravel()
+        x = self._lu.solve(turned)
+        x[:m] = (x[:m].reshape(-1, 3) @ R.T).ravel()
+        return x
 
 
 class Beam:
@@ -174,6 +211,10 @@ class Beam:
         self.element.set_stress_free(q_stress_free)
         self.q_stress_free = q_stress_free
         self.M = self._mass()
+        self._drive_cache: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = (
+            math.nan,
+            drive.values(0.0),
+        )
         self._build_constraints()
         self._build_newton_pattern()
 
@@ -234,20 +275,26 @@ class Beam:
             [np.arange(len(self.driven)), np.repeat(k, 3), np.repeat(k, 3)]
         )
         self._jcols = np.concatenate([self.driven, self._ia.ravel(), self._ib.ravel()])
-        f3 = np.repeat(self._f, 3)
+        self._f3 = f3 = np.repeat(self._f, 3)
         self._hrows = np.concatenate([self._ia.ravel(), self._ib.ravel()])
         self._hcols = np.concatenate([self._ib.ravel(), self._ia.ravel()])
         self._hf = np.concatenate([f3, f3])
 
+    def _drive_values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`Drive.values` at t, kept for the last t asked (Newton asks at one t)."""
+        if self._drive_cache[0] != t:
+            self._drive_cache = (t, self.drive.values(t))
+        return self._drive_cache[1]
+
     def constraints(self, q: np.ndarray, t: float) -> np.ndarray:
         """Φ(q, t)."""
-        g, _, _ = self.drive.values(t)
+        g, _, _ = self._drive_values(t)
         bilinear = self._f * np.einsum("ki,ki->k", q[self._ia], q[self._ib]) - self._c0
         return np.concatenate([q[self.driven] - g, bilinear])
 
     def _jacobian_data(self, q: np.ndarray) -> np.ndarray:
         """Entries of Φ_q at (_jrows, _jcols)."""
-        f3 = np.repeat(self._f, 3)
+        f3 = self._f3
         return np.concatenate(
             [np.ones(len(self.driven)), f3 * q[self._ib].ravel(), f3 * q[self._ia].ravel()]
         )
@@ -258,51 +305,96 @@ class Beam:
 
     def constraint_acceleration_rhs(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
         """γ = −(Φ_q q̇)_q q̇ − Φ_tt, so that Φ_q q̈ = γ on the acceleration level."""
-        _, _, gdd = self.drive.values(t)
+        _, _, gdd = self._drive_values(t)
         bil = 2 * self._f * np.einsum("ki,ki->k", qd[self._ia], qd[self._ib])
         return np.concatenate([gdd, -bil])
 
     # -- forces --------------------------------------------------------------------------
     def _build_newton_pattern(self) -> None:
-        """The pattern of [[β'M + γ'C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]]."""
+        """The pattern of [[β'M + γ'C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]], sparse and banded."""
         M = self.M.tocoo()
         self._m_coo = M
         el, n = self.element, self.n_q
-        self._newton = Pattern(
-            [
-                (M.row, M.col),
-                (el.block_rows, el.block_cols),
-                (self._hrows, self._hcols),
-                (self._jcols, self._jrows + n),
-                (self._jrows + n, self._jcols),
-            ],
-            (n + self.n_c, n + self.n_c),
-        )
+        pieces = [
+            (M.row, M.col),
+            (el.block_rows, el.block_cols),
+            (self._hrows, self._hcols),
+            (self._jcols, self._jrows + n),
+            (self._jrows + n, self._jcols),
+        ]
+        self._newton = Pattern(pieces, (n + self.n_c, n + self.n_c))
+        self._newton_band = BandPattern(pieces, n + self.n_c, self._band_order())
         self._jacobian = Pattern([(self._jrows, self._jcols)], (self.n_c, n))
+
+    def _band_order(self) -> np.ndarray:
+        """[q; λ] node by node: the drive's multipliers, then per node its coordinates and
+        the multipliers of its constraints (the tip's d_v and constraints with the last
+        node). An element couples two nodes, so the half-bandwidth is a node's coordinates
+        and multipliers plus the next node's coordinates less one (28)."""
+        last = self.n_el
+        node_q = np.minimum(np.arange(self.n_q) // NODE_SIZE, last)
+        node_c = np.minimum(self._ia[:, 0] // NODE_SIZE, last)
+        key = np.concatenate([3 * node_q + 1, np.zeros(len(self.driven)), 3 * node_c + 2])
+        return np.argsort(key, kind="stable")
 
     def generalized_force(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
         """Q = Q_e + Q_d + Q_f."""
         st = self.element.state(q)
         return st.Qe + self.dissipation_force(q, qd, st) + self.external_force(t)
 
+    def _newton_entries(
+        self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, bp: float, gp: float
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """Q_e + Q_d, the entries of Φ_q and the data of the Newton matrix's pattern pieces."""
+        el = self.element
+        st = el.state(q)
+        K = el.stiffness(st)
+        Q = st.Qe
+        if self.beta > 0.0:
+            Qd, Kd, Cd = el.damping(st, qd, self.beta)
+            Q = Q + Qd
+            K += Kd + gp * Cd
+        jac = self._jacobian_data(q)
+        lam3 = np.repeat(lam[len(self.driven) :], 3)
+        hessian = self._hf * np.concatenate([lam3, lam3])
+        return Q, jac, [bp * self._m_coo.data, K, hessian, jac, jac]
+
     def newton_system(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
     ) -> tuple[np.ndarray, sp.csr_matrix, sp.csc_matrix]:
         """Q, Φ_q and Newton's matrix [[bp M + gp C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]] with
         K_t = −∂Q/∂q, C_t = −∂Q/∂q̇."""
-        el = self.element
-        st = el.state(q)
-        K = el.stiffness(st)
-        Q = st.Qe + self.external_force(t)
-        if self.beta > 0.0:
-            Qd, Kd, Cd = el.damping(st, qd, self.beta)
-            Q += Qd
-            K += Kd + gp * Cd
-        jac = self._jacobian_data(q)
-        lam3 = np.repeat(lam[len(self.driven) :], 3)
-        hessian = self._hf * np.concatenate([lam3, lam3])
-        A = self._newton.assemble([bp * self._m_coo.data, K, hessian, jac, jac])
-        return Q, self._jacobian.assemble([jac]).tocsr(), A
+        Q, jac, data = self._newton_entries(q, qd, lam, bp, gp)
+        J = self._jacobian.assemble([jac]).tocsr()
+        return Q + self.external_force(t), J, self._newton.assemble(data)
+
+    def newton_residual(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, lam: np.ndarray, t: float
+    ) -> np.ndarray:
+        """Newton's residual [M q̈ + Φ_qᵀ λ − Q; Φ(q, t)], whose Jacobian (with ∂q̇/∂q = γ',
+        ∂q̈/∂q = β') is the matrix of :meth:`newton_system` and :meth:`newton_factor`."""
+        Q = self.element.force(q, qd, self.beta) + self.external_force(t)
+        nd = len(self.driven)
+        lam3 = self._f3 * np.repeat(lam[nd:], 3)
+        reaction = np.bincount(
+            self._jcols,
+            weights=np.concatenate(
+                [lam[:nd], lam3 * q[self._ib].ravel(), lam3 * q[self._ia].ravel()]
+            ),
+            minlength=self.n_q,
+        )
+        return np.concatenate([self.M @ qdd + reaction - Q, self.constraints(q, t)])
+
+    def newton_factor(
+        self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
+    ) -> CorotatedLU:
+        """The band LU of :meth:`newton_system`'s matrix (the same entries, assembled into
+        band storage and factorised by LAPACK, no sparse matrix built), to be applied at t
+        or, turned with the drive, at later times."""
+        _, _, data = self._newton_entries(q, qd, lam, bp, gp)
+        lu = self._newton_band.factor(self._newton_band.assemble(data))
+        # [q; λ] begins with the coordinate 3-vectors and the drive's reaction 3-vectors
+        return CorotatedLU(lu, self.drive, t, self.n_q + len(self.driven))
 
     def external_force(self, t: float) -> np.ndarray:
         """Generalised force of the distributed line load at t."""

@@ -1,0 +1,84 @@
+"""A fixed sparsity pattern held in LAPACK band storage under a bandwidth-reducing ordering,
+factorised by band LU with partial pivoting (LAPACK dgbtrf/dgbtrs, Anderson et al., LAPACK
+Users' Guide, 3rd ed., SIAM 1999, §5.3.2).
+
+The ANCF chain couples only neighbouring nodes, so once the unknowns are ordered node by node
+its Newton matrix is banded: the factorisation costs O(n k²) for half-bandwidth k instead of a
+general sparse LU's analysis and fill-in work, and the assembly is one ``bincount`` into the
+band array, with no sparse-matrix object built.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+__all__ = ["BandPattern", "BandLU"]
+
+
+class BandLU:
+    """The band LU factors of a permuted matrix; :meth:`solve` works in the original order."""
+
+    def __init__(self, lu: np.ndarray, pivots: np.ndarray, pattern: BandPattern) -> None:
+        self._lu, self._pivots, self._pattern = lu, pivots, pattern
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """x with A x = rhs (A the matrix that was factorised)."""
+        p = self._pattern
+        y, info = lapack.dgbtrs(self._lu, p.kl, p.ku, rhs[p.order], self._pivots)
+        if info != 0:
+            raise ValueError(f"dgbtrs: illegal argument {-info}")
+        x = np.empty_like(y)
+        x[p.order] = y
+        return x
+
+
+class BandPattern:
+    """Sum of COO pieces with fixed (row, column) lists, assembled into LAPACK band storage of
+    the matrix permuted by ``order``.
+
+    Parameters
+    ----------
+    pieces : (rows, cols) index arrays, one pair per piece, in the order ``assemble`` takes
+        their data.
+    n : matrix size (square).
+    order : the permutation: position k of the banded matrix holds unknown ``order[k]``.
+    """
+
+    def __init__(
+        self, pieces: list[tuple[np.ndarray, np.ndarray]], n: int, order: np.ndarray
+    ) -> None:
+        rows = np.concatenate([np.asarray(r, dtype=np.int64).ravel() for r, _ in pieces])
+        cols = np.concatenate([np.asarray(c, dtype=np.int64).ravel() for _, c in pieces])
+        #: the permutation (position → unknown)
+        self.order = np.asarray(order, dtype=np.int64)
+        position = np.empty(n, dtype=np.int64)
+        position[self.order] = np.arange(n)
+        i, j = position[rows], position[cols]
+        #: sub- and super-diagonals of the permuted matrix
+        self.kl, self.ku = int(np.max(i - j)), int(np.max(j - i))
+        #: leading dimension of the band storage (kl extra rows for the LU's fill-in)
+        self.rows = 2 * self.kl + self.ku + 1
+        self.n = n
+        # entry (i, j) sits at band row kl + ku + i − j of column j (column-major storage)
+        self._flat = j * self.rows + self.kl + self.ku + i - j
+
+    def assemble(self, data: list[np.ndarray]) -> np.ndarray:
+        """The band storage (rows × n, Fortran order) of Σ_pieces COO(data_k)."""
+        values = np.concatenate([np.asarray(d, dtype=float).ravel() for d in data])
+        flat = np.bincount(self._flat, weights=values, minlength=self.rows * self.n)
+        return flat.reshape(self.n, self.rows).T
+
+    def factor(self, band: np.ndarray) -> BandLU:
+        """Band LU with partial pivoting of an assembled matrix.
+
+        Raises
+        ------
+        np.linalg.LinAlgError if the matrix is singular (names the zero pivot).
+        """
+        lu, pivots, info = lapack.dgbtrf(band, self.kl, self.ku, overwrite_ab=True)
+        if info > 0:
+            raise np.linalg.LinAlgError(f"band LU: zero pivot U[{info - 1}, {info - 1}]")
+        if info < 0:
+            raise ValueError(f"dgbtrf: illegal argument {-info}")
+        return BandLU(lu, pivots, self)
