@@ -236,7 +236,7 @@ class Element:
         self.block_rows = np.repeat(self.dofs, ELEMENT_SIZE, axis=1).ravel()
         self.block_cols = np.tile(self.dofs, (1, ELEMENT_SIZE)).ravel()
         self._C64 = self.C.reshape(len(self.W), 64)
-        self._C_rows = self.C.reshape(len(self.W) * 8, 8)
+        self._C_columns = np.ascontiguousarray(self.C.reshape(len(self.W) * 8, 8).T)
         self.s0 = np.zeros((n_el, len(self.W)))
 
     def _element_mass_and_load(
@@ -259,21 +259,28 @@ class Element:
         return q[self.dofs]
 
     def _slots(self, q: np.ndarray) -> np.ndarray:
-        """The element vectors slot-major, (8, n_el, 3): slot a of element e is the 3-vector
-        a mod 4 of node e + a div 4."""
-        nodes = q[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, 4, 3).transpose(1, 0, 2)
-        return np.concatenate([nodes[:, :-1], nodes[:, 1:]])
+        """The element vectors by component, (n_el, 3, 8): [e, k, a] is component k of slot a
+        (the 3-vector a mod 4 of node e + a div 4)."""
+        nodes = q[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, 4, 3).transpose(0, 2, 1)
+        return np.concatenate([nodes[:-1], nodes[1:]], axis=2)
 
     def _points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """A_p e = (C_p ⊗ I₃) e at every point and element, (P, 8, n_el, 3) (one matrix
-        product), and the measures m_p = ½ eᵀ A_p e, (n_el, P)."""
-        G = (self._C_rows @ X.reshape(8, -1)).reshape(len(self.W), 8, self.n_el, 3)
-        return G, 0.5 * np.einsum("aek,paek->ep", X, G)
+        """A_p e = (C_p ⊗ I₃) e at every element and point by component, (n_el, 3, P, 8)
+        (one matrix product), and the measures m_p = ½ eᵀ A_p e, (n_el, P)."""
+        n, P = self.n_el, len(self.W)
+        G = (X.reshape(3 * n, 8) @ self._C_columns).reshape(3 * n, P, 8)
+        m = np.matmul(G, X.reshape(3 * n, 8, 1)).reshape(n, 3, P).sum(axis=1)
+        return G.reshape(n, 3, P, 8), 0.5 * m
+
+    def _gradients(self, G: np.ndarray) -> np.ndarray:
+        """The points' A_p e as element vectors, (n_el, P, 24)."""
+        return G.transpose(0, 2, 3, 1).reshape(self.n_el, len(self.W), ELEMENT_SIZE)
 
     def _form_force(self, X: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """−Σ_p weights_ep A_p e, assembled globally: the force of Σ_p weights_ep m_p."""
+        """−Σ_p weights_ep A_p e, assembled globally: the force of Σ_p weights_ep m_p (the
+        C_p are symmetric)."""
         forms = (weights @ self._C64).reshape(self.n_el, 8, 8)
-        return -self._scatter(np.matmul(forms, X.transpose(1, 0, 2)))
+        return -self._scatter(np.matmul(X, forms).transpose(0, 2, 1))
 
     def measures(self, q: np.ndarray) -> np.ndarray:
         """m_p(e) = ½ eᵀ A_p e at every element and quadrature point, (n_el, P)."""
@@ -322,8 +329,7 @@ class Element:
         s = m - self.s0
         sw = s * self.W
         U = 0.5 * float(np.sum(s * sw))
-        g = G.transpose(2, 0, 1, 3).reshape(self.n_el, len(self.W), ELEMENT_SIZE)
-        return ElasticState(U=U, Qe=self._form_force(X, sw), g=g, s=s)
+        return ElasticState(U=U, Qe=self._form_force(X, sw), g=self._gradients(G), s=s)
 
     def force(self, q: np.ndarray, qd: np.ndarray, beta: float) -> np.ndarray:
         """Q_e + Q_d, the elastic and Kelvin–Voigt forces of :meth:`state` and
@@ -333,7 +339,8 @@ class Element:
         G, m = self._points(X)
         strain = m - self.s0
         if beta > 0.0:
-            strain = strain + beta * np.einsum("aek,paek->ep", self._slots(qd), G)
+            Xd = self._slots(qd)
+            strain = strain + beta * np.einsum("eka,ekpa->ep", Xd, G)
         return self._form_force(X, strain * self.W)
 
     def matrix(self, blocks: np.ndarray) -> sp.csc_matrix:
@@ -359,7 +366,7 @@ class Element:
         Qd = -beta * self._scatter(np.einsum("ep,epi->ei", sd * self.W, st.g))
         W = np.broadcast_to(self.W, st.s.shape)
         Cd = beta * self._gram(W, st.g, st.g)
-        gd = self._points(self._slots(qd))[0].transpose(2, 0, 1, 3).reshape(st.g.shape)
+        gd = self._gradients(self._points(self._slots(qd))[0])
         Kd = beta * (self._gram(W, st.g, gd) + self._forms(sd * self.W))
         return Qd, Kd, Cd
 

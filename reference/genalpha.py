@@ -225,10 +225,14 @@ def step(
     tol = p.tolerance * p.position_scale
     fresh = newton.coefficients != (bp, gp)
     previous = math.inf
+    # a, q̇, q̈ of the iterate q: a = (q − base)/(h²β), q̇ = qd_0 + hγ a, q̈ = qdd_0 + c a
+    qd_0 = s.qd + h * (1.0 - gamma) * s.a
+    qdd_0 = (am * s.a - af * s.qdd) / (1.0 - af)
+    c = (1.0 - am) / (1.0 - af)
     for it in range(1, p.max_iterations + 1):
         a = (q - base) / (h * h * beta)
-        qd = s.qd + h * (1.0 - gamma) * s.a + h * gamma * a
-        qdd = ((1.0 - am) * a + am * s.a - af * s.qdd) / (1.0 - af)
+        qd = qd_0 + h * gamma * a
+        qdd = qdd_0 + c * a
         r = system.newton_residual(q, qd, qdd, lam, t)
         if fresh:
             newton.refresh(system, q, qd, lam, t, bp, gp)
@@ -250,8 +254,8 @@ def step(
         lam = lam + dx[n:]
         if _converged(norm, theta, tol):
             a = (q - base) / (h * h * beta)
-            qd = s.qd + h * (1.0 - gamma) * s.a + h * gamma * a
-            qdd = ((1.0 - am) * a + am * s.a - af * s.qdd) / (1.0 - af)
+            qd = qd_0 + h * gamma * a
+            qdd = qdd_0 + c * a
             past = ((s.t, s.a, s.lam), *s.past[:1])
             return State(t=t, q=q, qd=qd, qdd=qdd, a=a, lam=lam, past=past), it
         previous = norm

@@ -89,9 +89,10 @@ class Drive:
         c, s = math.cos(th), math.sin(th)
         cross = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
         aa = np.outer(a, a)
-        R = c * np.eye(3) + s * cross + (1 - c) * aa
-        dR = -s * np.eye(3) + c * cross + s * aa
-        d2R = -c * np.eye(3) - s * cross + c * aa
+        eye = np.eye(3)
+        R = c * eye + s * cross + (1 - c) * aa
+        dR = -s * eye + c * cross + s * aa
+        d2R = -c * eye - s * cross + c * aa
         return R, dR, d2R
 
     def turn(self, angle: float) -> np.ndarray:
@@ -288,8 +289,14 @@ class Beam:
 
     def constraints(self, q: np.ndarray, t: float) -> np.ndarray:
         """Φ(q, t)."""
+        return self._constraint_values(q, q[self._ia], q[self._ib], t)
+
+    def _constraint_values(
+        self, q: np.ndarray, qa: np.ndarray, qb: np.ndarray, t: float
+    ) -> np.ndarray:
+        """Φ(q, t) given the bilinear constraints' vectors qa = q[_ia], qb = q[_ib]."""
         g, _, _ = self._drive_values(t)
-        bilinear = self._f * np.einsum("ki,ki->k", q[self._ia], q[self._ib]) - self._c0
+        bilinear = self._f * np.einsum("ki,ki->k", qa, qb) - self._c0
         return np.concatenate([q[self.driven] - g, bilinear])
 
     def _jacobian_data(self, q: np.ndarray) -> np.ndarray:
@@ -373,17 +380,21 @@ class Beam:
     ) -> np.ndarray:
         """Newton's residual [M q̈ + Φ_qᵀ λ − Q; Φ(q, t)], whose Jacobian (with ∂q̇/∂q = γ',
         ∂q̈/∂q = β') is the matrix of :meth:`newton_system` and :meth:`newton_factor`."""
-        Q = self.element.force(q, qd, self.beta) + self.external_force(t)
+        Q = self.element.force(q, qd, self.beta)
+        if self.line_load is not None:
+            Q += self.external_force(t)
         nd = len(self.driven)
-        lam3 = self._f3 * np.repeat(lam[nd:], 3)
+        qa, qb = q[self._ia], q[self._ib]
+        w = (self._f * lam[nd:])[:, None]
         reaction = np.bincount(
-            self._jcols,
-            weights=np.concatenate(
-                [lam[:nd], lam3 * q[self._ib].ravel(), lam3 * q[self._ia].ravel()]
-            ),
+            self._hrows,
+            weights=np.concatenate([(w * qb).ravel(), (w * qa).ravel()]),
             minlength=self.n_q,
         )
-        return np.concatenate([self.M @ qdd + reaction - Q, self.constraints(q, t)])
+        reaction[self.driven] += lam[:nd]
+        reaction += self.M @ qdd
+        reaction -= Q
+        return np.concatenate([reaction, self._constraint_values(q, qa, qb, t)])
 
     def newton_factor(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
