@@ -331,18 +331,6 @@ class Element:
         U = 0.5 * float(np.sum(s * sw))
         return ElasticState(U=U, Qe=self._form_force(X, sw), g=self._gradients(G), s=s)
 
-    def force(self, q: np.ndarray, qd: np.ndarray, beta: float) -> np.ndarray:
-        """Q_e + Q_d, the elastic and Kelvin–Voigt forces of :meth:`state` and
-        :meth:`damping` (β the Kelvin–Voigt time, s; 0 for none) without the per-point
-        gradients the tangent needs: Q = −Σ_p W (s + β ṡ) A_p e with ṡ_p = ėᵀ A_p e."""
-        X = self._slots(q)
-        G, m = self._points(X)
-        strain = m - self.s0
-        if beta > 0.0:
-            Xd = self._slots(qd)
-            strain = strain + beta * np.einsum("eka,ekpa->ep", Xd, G)
-        return self._form_force(X, strain * self.W)
-
     def matrix(self, blocks: np.ndarray) -> sp.csc_matrix:
         """Assemble element blocks (n_el, 24, 24) into a global n_q × n_q matrix."""
         return sp.csc_matrix(

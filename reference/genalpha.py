@@ -247,7 +247,7 @@ def step(
             dx = newton.factor.solve(-r, t)
             norm = float(np.max(np.abs(dx[:n])))
             theta = norm / previous
-        if not np.all(np.isfinite(dx)):
+        if not math.isfinite(float(dx @ dx)):
             raise NewtonError(t, f"Newton produced non-finite values at t = {t:.6g} s")
         fresh = False
         q = q + dx[:n]

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from reference import kernels
 from reference.ancf import (
     NODE_SIZE,
     SLOTS,
@@ -80,34 +81,32 @@ class Drive:
     #: θ̈(t), rad/s²
     acceleration: Callable[[float], float]
 
-    def _rotations(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """R, dR/dθ, d²R/dθ² at θ(t) (Rodrigues)."""
-        return self._rodrigues(self.angle(t))
-
-    def _rodrigues(self, th: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def __post_init__(self) -> None:
         a = np.asarray(self.axis, dtype=float)
-        c, s = math.cos(th), math.sin(th)
         cross = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-        aa = np.outer(a, a)
-        eye = np.eye(3)
-        R = c * eye + s * cross + (1 - c) * aa
-        dR = -s * eye + c * cross + s * aa
-        d2R = -c * eye - s * cross + c * aa
-        return R, dR, d2R
+        # R(θ) = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ (Rodrigues): its basis, and that of
+        # the driven columns R X, R Z
+        basis = np.array([np.eye(3), cross, np.outer(a, a)])
+        object.__setattr__(self, "_basis", basis)
+        object.__setattr__(self, "_columns", np.concatenate([basis[:, :, 0], basis[:, :, 2]], 1))
 
     def turn(self, angle: float) -> np.ndarray:
         """The rotation by ``angle`` (rad) about the axis."""
-        return self._rodrigues(angle)[0]
+        c, s = math.cos(angle), math.sin(angle)
+        return np.tensordot(np.array([c, s, 1.0 - c]), self._basis, 1)
 
     def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """g, ġ, g̈ of the 9 driven coordinates [r_0, d_u,0, d_w,0]."""
-        R, dR, d2R = self._rotations(t)
-        w, wd = self.rate(t), self.acceleration(t)
-
-        def stack(A: np.ndarray) -> np.ndarray:
-            return np.concatenate([np.zeros(3), A @ X, A @ Z])
-
-        return stack(R), stack(dR) * w, stack(d2R) * w * w + stack(dR) * wd
+        """g, ġ, g̈ of the 9 driven coordinates [r_0, d_u,0, d_w,0] = [0, R X, R Z]."""
+        th, w, wd = self.angle(t), self.rate(t), self.acceleration(t)
+        c, s = math.cos(th), math.sin(th)
+        # R, dR/dθ, d²R/dθ² in the basis (I, [a]×, a aᵀ), applied to X and Z
+        coefficients = np.array([[c, s, 1.0 - c], [-s, c, s], [-c, -s, c]])
+        R, dR, d2R = coefficients @ self._columns
+        zero = np.zeros(3)
+        g = np.concatenate([zero, R])
+        gd = np.concatenate([zero, dR * w])
+        gdd = np.concatenate([zero, d2R * (w * w) + dR * wd])
+        return g, gd, gdd
 
 
 def straight_coordinates(n_el: int, length: float) -> np.ndarray:
@@ -212,6 +211,8 @@ class Beam:
         self.element.set_stress_free(q_stress_free)
         self.q_stress_free = q_stress_free
         self.M = self._mass()
+        self._M_csr = self.M.tocsr()
+        self._forms = kernels.sparse_forms(self.element.C)
         self._drive_cache: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = (
             math.nan,
             drive.values(0.0),
@@ -380,21 +381,16 @@ class Beam:
     ) -> np.ndarray:
         """Newton's residual [M q̈ + Φ_qᵀ λ − Q; Φ(q, t)], whose Jacobian (with ∂q̇/∂q = γ',
         ∂q̈/∂q = β') is the matrix of :meth:`newton_system` and :meth:`newton_factor`."""
-        Q = self.element.force(q, qd, self.beta)
+        out = np.empty(self.n_q + self.n_c)
+        el = self.element
+        kernels.newton_residual(
+            q, qd, qdd, lam, self._drive_values(t)[0], self.beta, el.n_el, *self._forms,
+            el.W, el.s0, self._M_csr.indptr, self._M_csr.indices, self._M_csr.data,
+            self.driven, self._ia, self._ib, self._f, self._c0, out,
+        )  # fmt: skip
         if self.line_load is not None:
-            Q += self.external_force(t)
-        nd = len(self.driven)
-        qa, qb = q[self._ia], q[self._ib]
-        w = (self._f * lam[nd:])[:, None]
-        reaction = np.bincount(
-            self._hrows,
-            weights=np.concatenate([(w * qb).ravel(), (w * qa).ravel()]),
-            minlength=self.n_q,
-        )
-        reaction[self.driven] += lam[:nd]
-        reaction += self.M @ qdd
-        reaction -= Q
-        return np.concatenate([reaction, self._constraint_values(q, qa, qb, t)])
+            out[: self.n_q] -= self.external_force(t)
+        return out
 
     def newton_factor(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float

@@ -89,3 +89,17 @@ def test_an_old_matrix_converges_to_the_full_newton_step(law):
     assert np.max(np.abs(old.q - fresh.q)) < 10 * p.tolerance * p.position_scale
     # λ is not part of the stopping test: it follows q to the contraction of the last step
     assert np.allclose(old.lam, fresh.lam, rtol=0, atol=1e-6 * np.max(np.abs(fresh.lam)))
+
+
+@pytest.mark.parametrize("law", ["none", "kelvin-voigt"])
+def test_the_compiled_residual_is_the_sum_of_the_public_terms(law):
+    beam, q0 = _beam(law)
+    q, qd, lam = _iterate(beam, q0, seed=4)
+    qdd = np.random.default_rng(5).standard_normal(beam.n_q)
+    Q = beam.generalized_force(q, qd, 7.0)
+    J = beam.constraint_jacobian(q)
+    expected = np.concatenate([beam.M @ qdd + J.T @ lam - Q, beam.constraints(q, 7.0)])
+    r = beam.newton_residual(q, qd, qdd, lam, 7.0)
+    scale = np.max(np.abs(expected[: beam.n_q]))
+    assert np.allclose(r[: beam.n_q], expected[: beam.n_q], rtol=0, atol=1e-12 * scale)
+    assert np.allclose(r[beam.n_q :], expected[beam.n_q :], rtol=0, atol=1e-15)

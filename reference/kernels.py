@@ -1,0 +1,82 @@
+"""The Newton residual of the ANCF chain compiled by Numba (LLVM), for the integrator's inner
+loop: [M q̈ + Φ_qᵀ λ − Q_e − Q_d; Φ] in one call, the same algebra as
+:meth:`reference.ancf.Element.state` and :meth:`reference.tether.Beam.constraints`.
+
+The element force loops over elements and Gauss points with the nonzero entries of each slot
+matrix C_p (16 or fewer of 64): A_p e = (C_p ⊗ I₃) e, m_p = ½ eᵀ A_p e, and
+Q = −Σ_p W_p (m_p − m_p⁰ + β ṁ_p) A_p e. In NumPy the same residual is some 35 array
+operations of a microsecond each on vectors of a few hundred entries; compiled it is one
+call (``cache=True``: compiled once per machine, then loaded from ``__pycache__``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["newton_residual", "sparse_forms"]
+
+
+def sparse_forms(C: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The nonzero entries of the slot matrices C (P, 8, 8): row pointer (P + 1), slot a,
+    slot b and value, point by point."""
+    points, a, b = np.nonzero(C)
+    pointer = np.searchsorted(points, np.arange(C.shape[0] + 1))
+    return pointer, a, b, C[points, a, b]
+
+
+@njit(cache=True)
+def newton_residual(
+    q, qd, qdd, lam, g, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+    m_pointer, m_index, m_value, driven, ia, ib, f, c0, out,
+):  # fmt: skip
+    """Write [M q̈ + Φ_qᵀ λ − Q_e − Q_d; Φ] into ``out`` (n_q + n_c).
+
+    M in CSR (m_pointer, m_index, m_value); the element's slot matrices as from
+    :func:`sparse_forms` with ``weight`` = W_p and ``s0`` the stress-free measures (n_el, P);
+    the drive's coordinates ``driven`` with their prescribed values g; the bilinear
+    constraints f a·b − c0 on the index triples ``ia``, ``ib``; β the Kelvin–Voigt time, s.
+    """
+    n_q = q.size
+    for i in range(n_q):
+        acc = 0.0
+        for k in range(m_pointer[i], m_pointer[i + 1]):
+            acc += m_value[k] * qdd[m_index[k]]
+        out[i] = acc
+    G = np.empty((8, 3))
+    F = np.empty((8, 3))
+    for e in range(n_el):
+        base = 12 * e
+        F[:, :] = 0.0
+        for p in range(weight.size):
+            G[:, :] = 0.0
+            for k in range(pointer[p], pointer[p + 1]):
+                a, b, c = slot_a[k], slot_b[k], value[k]
+                for j in range(3):
+                    G[a, j] += c * q[base + 3 * b + j]
+            m = 0.0
+            rate = 0.0
+            for a in range(8):
+                for j in range(3):
+                    m += q[base + 3 * a + j] * G[a, j]
+                    if beta > 0.0:
+                        rate += qd[base + 3 * a + j] * G[a, j]
+            w = weight[p] * (0.5 * m - s0[e, p] + beta * rate)
+            for a in range(8):
+                for j in range(3):
+                    F[a, j] += w * G[a, j]
+        for a in range(8):
+            for j in range(3):
+                out[base + 3 * a + j] += F[a, j]
+    nd = driven.size
+    for i in range(nd):
+        out[driven[i]] += lam[i]
+        out[n_q + i] = q[driven[i]] - g[i]
+    for k in range(f.size):
+        w = f[k] * lam[nd + k]
+        dot = 0.0
+        for j in range(3):
+            out[ia[k, j]] += w * q[ib[k, j]]
+            out[ib[k, j]] += w * q[ia[k, j]]
+            dot += q[ia[k, j]] * q[ib[k, j]]
+        out[n_q + nd + k] = f[k] * dot - c0[k]
