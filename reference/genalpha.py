@@ -98,7 +98,7 @@ class Parameters:
     max_iterations: int = 30
     #: largest contraction θ = ‖Δq_k‖/‖Δq_{k−1}‖ accepted before the Newton matrix is
     #: refactorised at the current iterate
-    contraction: float = 0.1
+    contraction: float = 0.2
 
     @property
     def alpha_m(self) -> float:
@@ -206,8 +206,8 @@ def step(
     when the correction ‖Δq‖ and the estimated remaining error θ/(1 − θ)‖Δq‖ are both
     within ``p.tolerance · p.position_scale`` (θ = 0 with a matrix factorised at this iterate,
     as in full Newton; an old matrix's θ is measured, so it needs two corrections); an old
-    matrix whose correction fails that test and shrank by less than ``p.contraction`` is
-    refactorised at the iterate.
+    matrix whose correction shrank by less than ``p.contraction`` is refactorised at the
+    iterate, so that the estimate θ/(1 − θ) of an accepted step rests on a small θ.
 
     Raises
     ------
@@ -241,7 +241,7 @@ def step(
         # the contraction θ: 0 for a matrix factorised at this iterate (Newton's quadratic
         # convergence), measured from the second correction on, unknown (∞) before
         theta = 0.0 if fresh else norm / previous if previous < math.inf else math.inf
-        if previous < math.inf and theta > p.contraction and not _converged(norm, theta, tol):
+        if previous < math.inf and theta > p.contraction:
             # the old matrix contracts too slowly here: refactorise at this iterate
             newton.refresh(system, q, qd, lam, t, bp, gp)
             dx = newton.factor.solve(-r, t)

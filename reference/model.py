@@ -137,12 +137,14 @@ def _outputs(
 def _book(beam: Beam, old: Any, new: Any, ledger: _Ledger) -> None:
     """Add one step's dissipation, drive work (−λ_drive · Δg) and external work."""
     dq = new.q - old.q
-    Qd = beam.dissipation_force(old.q, old.qd) + beam.dissipation_force(new.q, new.qd)
-    ledger.dissipated -= 0.5 * float(dq @ Qd)
+    if beam.beta > 0.0:
+        Qd = beam.dissipation_force(old.q, old.qd) + beam.dissipation_force(new.q, new.qd)
+        ledger.dissipated -= 0.5 * float(dq @ Qd)
     nd = len(beam.driven)
     ledger.drive -= 0.5 * float(dq[beam.driven] @ (old.lam[:nd] + new.lam[:nd]))
-    Qf = beam.external_force(old.t) + beam.external_force(new.t)
-    ledger.external += 0.5 * float(dq @ Qf)
+    if beam.line_load is not None:
+        Qf = beam.external_force(old.t) + beam.external_force(new.t)
+        ledger.external += 0.5 * float(dq @ Qf)
 
 
 def run(
