@@ -50,9 +50,9 @@ __all__ = [
 class Factorisation(Protocol):
     """A factorised Newton matrix."""
 
-    def solve(self, rhs: np.ndarray, t: float) -> np.ndarray:
-        """x with A x = rhs for an iterate at time t (a system with a symmetry may map the
-        matrix factorised at an earlier time to t, e.g. turn it with a rotating drive)."""
+    def solve(self, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """x with A x = rhs at the iterate q (a system with a symmetry may map the matrix
+        factorised at an earlier iterate to q, e.g. turn it with the rotating tether)."""
 
 
 class System(Protocol):
@@ -98,7 +98,7 @@ class Parameters:
     max_iterations: int = 30
     #: largest contraction θ = ‖Δq_k‖/‖Δq_{k−1}‖ accepted before the Newton matrix is
     #: refactorised at the current iterate
-    contraction: float = 0.2
+    contraction: float = 0.05
 
     @property
     def alpha_m(self) -> float:
@@ -236,7 +236,7 @@ def step(
         r = system.newton_residual(q, qd, qdd, lam, t)
         if fresh:
             newton.refresh(system, q, qd, lam, t, bp, gp)
-        dx = newton.factor.solve(-r, t)
+        dx = newton.factor.solve(-r, q)
         norm = float(np.max(np.abs(dx[:n])))
         # the contraction θ: 0 for a matrix factorised at this iterate (Newton's quadratic
         # convergence), measured from the second correction on, unknown (∞) before
@@ -244,7 +244,7 @@ def step(
         if previous < math.inf and theta > p.contraction:
             # the old matrix contracts too slowly here: refactorise at this iterate
             newton.refresh(system, q, qd, lam, t, bp, gp)
-            dx = newton.factor.solve(-r, t)
+            dx = newton.factor.solve(-r, q)
             norm = float(np.max(np.abs(dx[:n])))
             theta = norm / previous
         if not math.isfinite(float(dx @ dx)):

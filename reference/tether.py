@@ -93,7 +93,8 @@ class Drive:
     def turn(self, angle: float) -> np.ndarray:
         """The rotation by ``angle`` (rad) about the axis."""
         c, s = math.cos(angle), math.sin(angle)
-        return np.tensordot(np.array([c, s, 1.0 - c]), self._basis, 1)
+        eye, cross, aa = self._basis
+        return c * eye + s * cross + (1.0 - c) * aa
 
     def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """g, ġ, g̈ of the 9 driven coordinates [r_0, d_u,0, d_w,0] = [0, R X, R Z]."""
@@ -138,28 +139,32 @@ def arc_coordinates(n_el: int, length: float, kappa: float, plane: str) -> np.nd
 
 
 class CorotatedLU:
-    """The band LU of the Newton matrix factorised at time t_f, applied at a later t in the
-    frame turned with the drive.
+    """The band LU of the Newton matrix factorised at an iterate q_f, applied at later
+    iterates q in a frame turned about the drive's axis.
 
     Every term of the matrix is objective: the element's strain measures, the mass (M ⊗ I₃
     on the coordinate 3-vectors), the bilinear constraints and the drive's (whose reactions
     are 3-vectors), so A(R q) = T A(q) Tᵀ with T turning every coordinate 3-vector and the
-    drive's three reaction 3-vectors by R and leaving the scalar multipliers. Near a rigid
-    turn of the state R = R(θ(t)) R(θ(t_f))ᵀ, A(q)⁻¹ ≈ T A(q_f)⁻¹ Tᵀ: the old factors hold in
-    the turning frame although the axially stiff tether turns by θ̇Δt, which alone would
-    spoil the contraction of the unturned factors (EA/h ≈ 3000 β'ρAh on the SET).
+    drive's three reaction 3-vectors by R and leaving the scalar multipliers. Where q is
+    near a turn R q_f, A(q)⁻¹ ≈ T A(q_f)⁻¹ Tᵀ. The dominant term is the axial stiffness
+    EA/h along the slopes r' (≈ 3000 β'ρAh on the SET), so R is the turn ψ about the axis
+    that best maps the slopes of q_f onto those of q (least squares over the nodes, the
+    components normal to the axis a): tan ψ = Σ a·(s_f × s) / Σ s_f·s. The tether turns with
+    the drive and whirls against it; either alone would spoil an unturned old matrix.
     """
 
-    def __init__(self, lu: BandLU, drive: Drive, t: float, vectors: int) -> None:
-        self._lu, self._drive, self._vectors = lu, drive, vectors
-        self._angle = drive.angle(t)
-        self._turn = (t, np.eye(3))
+    def __init__(self, lu: BandLU, drive: Drive, q: np.ndarray, slopes: np.ndarray, vectors: int):
+        self._lu, self._drive, self._slopes, self._vectors = lu, drive, slopes, vectors
+        a = np.asarray(drive.axis, dtype=float)
+        s = q[slopes].reshape(-1, 3)
+        normal = s - np.outer(s @ a, a)
+        #: rows giving Σ s_f·s and Σ a·(s_f × s) = Σ (a × s_f)·s from the slopes s of q
+        self._fit = np.array([normal.ravel(), np.cross(a, normal).ravel()])
 
-    def solve(self, rhs: np.ndarray, t: float) -> np.ndarray:
-        """x with T A(q_f) Tᵀ x = rhs (A(q_f) the factorised matrix)."""
-        if self._turn[0] != t:
-            self._turn = (t, self._drive.turn(self._drive.angle(t) - self._angle))
-        R, m = self._turn[1], self._vectors
+    def solve(self, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """x with T A(q_f) Tᵀ x = rhs, T turning by the fitted ψ(q)."""
+        dot, cross = self._fit @ q[self._slopes]
+        R, m = self._drive.turn(math.atan2(cross, dot)), self._vectors
         turned = rhs.copy()
         turned[:m] = (rhs[:m].reshape(-1, 3) @ R).ravel()
         x = self._lu.solve(turned)
@@ -213,6 +218,7 @@ class Beam:
         self.M = self._mass()
         self._M_csr = self.M.tocsr()
         self._forms = kernels.sparse_forms(self.element.C)
+        self._slopes = np.concatenate([self.slot(i, "r'") for i in range(n_el + 1)])
         self._drive_cache: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = (
             math.nan,
             drive.values(0.0),
@@ -396,12 +402,12 @@ class Beam:
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
     ) -> CorotatedLU:
         """The band LU of :meth:`newton_system`'s matrix (the same entries, assembled into
-        band storage and factorised by LAPACK, no sparse matrix built), to be applied at t
-        or, turned with the drive, at later times."""
+        band storage and factorised by LAPACK, no sparse matrix built), to be applied at q
+        or, turned about the drive's axis, at later iterates."""
         _, _, data = self._newton_entries(q, qd, lam, bp, gp)
         lu = self._newton_band.factor(self._newton_band.assemble(data))
         # [q; λ] begins with the coordinate 3-vectors and the drive's reaction 3-vectors
-        return CorotatedLU(lu, self.drive, t, self.n_q + len(self.driven))
+        return CorotatedLU(lu, self.drive, q, self._slopes, self.n_q + len(self.driven))
 
     def external_force(self, t: float) -> np.ndarray:
         """Generalised force of the distributed line load at t."""

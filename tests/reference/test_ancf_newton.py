@@ -32,7 +32,7 @@ def test_the_band_lu_solves_the_sparse_newton_matrix():
     q, qd, lam = _iterate(beam, q0)
     _, _, A = beam.newton_system(q, qd, lam, 3.0, 1.2e3, 40.0)
     rhs = np.random.default_rng(1).standard_normal(A.shape[0])
-    x = beam.newton_factor(q, qd, lam, 3.0, 1.2e3, 40.0).solve(rhs, 3.0)
+    x = beam.newton_factor(q, qd, lam, 3.0, 1.2e3, 40.0).solve(rhs, q)
     assert np.allclose(x, spla.spsolve(A.tocsc(), rhs), rtol=1e-9, atol=1e-12)
     # an element couples two nodes: the half-bandwidth is one node's coordinates and
     # multipliers (12 + 5) and the next node's coordinates less one
@@ -42,8 +42,8 @@ def test_the_band_lu_solves_the_sparse_newton_matrix():
 def test_the_newton_matrix_turns_with_the_drive():
     beam, q0 = _beam()
     q, qd, lam = _iterate(beam, q0, seed=2)
-    t0, t1 = 12.0, 15.0  # the drive turns by θ(t1) − θ(t0) about Y
-    R = beam.drive.turn(beam.drive.angle(t1) - beam.drive.angle(t0))
+    t0, t1 = 12.0, 15.0
+    R = beam.drive.turn(0.3)  # the whole state turned by 0.3 rad about the drive's axis
     m = beam.n_q + len(beam.driven)
 
     def turn(v: np.ndarray) -> np.ndarray:
@@ -57,7 +57,8 @@ def test_the_newton_matrix_turns_with_the_drive():
     _, _, A_turned = beam.newton_system(qt, qdt, lamt, t1, 1.2e3, 40.0)
     rhs = np.random.default_rng(3).standard_normal(len(x))
     old = beam.newton_factor(q, qd, lam, t0, 1.2e3, 40.0)
-    assert np.allclose(old.solve(rhs, t1), spla.spsolve(A_turned.tocsc(), rhs), rtol=1e-8)
+    # the old factors, turned by the fitted angle, solve the turned state's matrix
+    assert np.allclose(old.solve(rhs, qt), spla.spsolve(A_turned.tocsc(), rhs), rtol=1e-8)
 
 
 def test_the_predictor_is_exact_on_quadratics():
