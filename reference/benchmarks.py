@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reference.ancf import SectionInertia, SectionStiffness
-from reference.genalpha import NewtonMatrix, Parameters, advance, initial_state
+from reference.genalpha import Parameters, advance, initial_state
 from reference.tether import Beam, Drive, TipBody, straight_coordinates
 from settether.scenario import Spin
 
@@ -82,9 +82,8 @@ def kane_ryan_banerjee(
     state = initial_state(beam, beam.q_stress_free.copy(), np.zeros(beam.n_q), 0.0)
     tip, u0 = beam.slot(n_el, "r"), beam.slot(0, "d_u")
     times, deflection = [0.0], [0.0]
-    newton = NewtonMatrix()
     for k in range(1, steps + 1):
-        state = advance(beam, state, dt, params, max_halvings=4, newton=newton)[0][-1]
+        state = advance(beam, state, dt, params, max_halvings=4)[0][-1]
         times.append(k * dt)
         deflection.append(float(state.q[tip] @ state.q[u0]))
     return np.array(times), np.array(deflection)
