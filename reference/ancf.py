@@ -235,9 +235,8 @@ class Element:
         #: global (row, column) of every entry of the stacked element blocks
         self.block_rows = np.repeat(self.dofs, ELEMENT_SIZE, axis=1).ravel()
         self.block_cols = np.tile(self.dofs, (1, ELEMENT_SIZE)).ravel()
-        self._C3 = np.einsum("pab,ij->paibj", self.C, np.eye(3)).reshape(
-            len(self.W), ELEMENT_SIZE, ELEMENT_SIZE
-        )
+        self._C64 = self.C.reshape(len(self.W), 64)
+        self._C_columns = np.ascontiguousarray(self.C.reshape(len(self.W) * 8, 8).T)
         self.s0 = np.zeros((n_el, len(self.W)))
 
     def _element_mass_and_load(
@@ -259,10 +258,33 @@ class Element:
         """Element vectors (n_el, 24)."""
         return q[self.dofs]
 
+    def _slots(self, q: np.ndarray) -> np.ndarray:
+        """The element vectors by component, (n_el, 3, 8): [e, k, a] is component k of slot a
+        (the 3-vector a mod 4 of node e + a div 4)."""
+        nodes = q[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, 4, 3).transpose(0, 2, 1)
+        return np.concatenate([nodes[:-1], nodes[1:]], axis=2)
+
+    def _points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A_p e = (C_p ⊗ I₃) e at every element and point by component, (n_el, 3, P, 8)
+        (one matrix product), and the measures m_p = ½ eᵀ A_p e, (n_el, P)."""
+        n, P = self.n_el, len(self.W)
+        G = (X.reshape(3 * n, 8) @ self._C_columns).reshape(3 * n, P, 8)
+        m = np.matmul(G, X.reshape(3 * n, 8, 1)).reshape(n, 3, P).sum(axis=1)
+        return G.reshape(n, 3, P, 8), 0.5 * m
+
+    def _gradients(self, G: np.ndarray) -> np.ndarray:
+        """The points' A_p e as element vectors, (n_el, P, 24)."""
+        return G.transpose(0, 2, 3, 1).reshape(self.n_el, len(self.W), ELEMENT_SIZE)
+
+    def _form_force(self, X: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """−Σ_p weights_ep A_p e, assembled globally: the force of Σ_p weights_ep m_p (the
+        C_p are symmetric)."""
+        forms = (weights @ self._C64).reshape(self.n_el, 8, 8)
+        return -self._scatter(np.matmul(X, forms).transpose(0, 2, 1))
+
     def measures(self, q: np.ndarray) -> np.ndarray:
         """m_p(e) = ½ eᵀ A_p e at every element and quadrature point, (n_el, P)."""
-        E = self.elements(q).reshape(self.n_el, 8, 3)
-        return 0.5 * np.einsum("eak,pab,ebk->ep", E, self.C, E)
+        return self._points(self._slots(q))[1]
 
     def set_stress_free(self, q0: np.ndarray) -> None:
         """Take q0 as the stress-free configuration (s = m(q) − m(q0))."""
@@ -279,13 +301,14 @@ class Element:
         return self._scatter(np.broadcast_to(e, (self.n_el, ELEMENT_SIZE)))
 
     def _scatter(self, v: np.ndarray) -> np.ndarray:
+        """Sum element vectors (n_el, 24) or (n_el, 8, 3) into a global vector: element i's
+        halves on nodes i and i + 1."""
         out = np.zeros(self.n_q)
-        np.add.at(out, self.dofs.ravel(), v.ravel())
+        nodes = out[: NODE_SIZE * (self.n_el + 1)].reshape(self.n_el + 1, NODE_SIZE)
+        v = v.reshape(self.n_el, ELEMENT_SIZE)
+        nodes[:-1] += v[:, :NODE_SIZE]
+        nodes[1:] += v[:, NODE_SIZE:]
         return out
-
-    def _gradients(self, e: np.ndarray) -> np.ndarray:
-        """A_p e for every element and point, (n_el, P, 24)."""
-        return np.tensordot(e, self._C3, axes=([1], [2]))
 
     def _gram(self, weights: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Σ_p weights_ep a_epi b_epj, (n_el, 24, 24)."""
@@ -293,16 +316,20 @@ class Element:
 
     def _forms(self, weights: np.ndarray) -> np.ndarray:
         """Σ_p weights_ep A_p, (n_el, 24, 24)."""
-        return np.tensordot(weights, self._C3, axes=([1], [0]))
+        forms = (weights @ self._C64).reshape(self.n_el, 8, 8)
+        out = np.zeros((self.n_el, 8, 3, 8, 3))
+        for k in range(3):
+            out[:, :, k, :, k] = forms
+        return out.reshape(self.n_el, ELEMENT_SIZE, ELEMENT_SIZE)
 
     def state(self, q: np.ndarray) -> ElasticState:
         """Strain energy, elastic force and the per-point gradients at q."""
-        e = self.elements(q)
-        g = self._gradients(e)
-        s = 0.5 * np.einsum("ei,epi->ep", e, g) - self.s0
-        U = 0.5 * float(np.sum((s * s) @ self.W))
-        Qe = -self._scatter(np.einsum("ep,epi->ei", s * self.W, g))
-        return ElasticState(U=U, Qe=Qe, g=g, s=s)
+        X = self._slots(q)
+        G, m = self._points(X)
+        s = m - self.s0
+        sw = s * self.W
+        U = 0.5 * float(np.sum(s * sw))
+        return ElasticState(U=U, Qe=self._form_force(X, sw), g=self._gradients(G), s=s)
 
     def matrix(self, blocks: np.ndarray) -> sp.csc_matrix:
         """Assemble element blocks (n_el, 24, 24) into a global n_q × n_q matrix."""
@@ -323,12 +350,12 @@ class Element:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Kelvin–Voigt force Q_d = −β Σ W g (g·ė) and the element blocks of its Jacobians
         −∂Q_d/∂q and −∂Q_d/∂q̇ (= βK_m); the dissipation rate is −Q_d·q̇ (W)."""
-        ed = self.elements(qd)
-        sd = np.einsum("epi,ei->ep", st.g, ed)
+        sd = np.einsum("epi,ei->ep", st.g, self.elements(qd))
         Qd = -beta * self._scatter(np.einsum("ep,epi->ei", sd * self.W, st.g))
         W = np.broadcast_to(self.W, st.s.shape)
         Cd = beta * self._gram(W, st.g, st.g)
-        Kd = beta * (self._gram(W, st.g, self._gradients(ed)) + self._forms(sd * self.W))
+        gd = self._gradients(self._points(self._slots(qd))[0])
+        Kd = beta * (self._gram(W, st.g, gd) + self._forms(sd * self.W))
         return Qd, Kd, Cd
 
     def energy_by_measure(self, st: ElasticState, dq: np.ndarray) -> np.ndarray:

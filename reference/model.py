@@ -18,7 +18,7 @@ import numpy as np
 
 from reference.ancf import Quadrature, SectionInertia, SectionStiffness
 from reference.damped import beam_damped_modes
-from reference.genalpha import NewtonError, Parameters, advance, initial_state
+from reference.genalpha import NewtonError, NewtonMatrix, Parameters, advance, initial_state
 from reference.modes import beam_modes
 from reference.tether import Beam, Drive, TipBody, arc_coordinates, straight_coordinates
 from settether import analytic
@@ -161,12 +161,14 @@ def _outputs(
 def _book(beam: Beam, old: Any, new: Any, ledger: _Ledger) -> None:
     """Add one step's dissipation, drive work (−λ_drive · Δg) and external work."""
     dq = new.q - old.q
-    Qd = beam.dissipation_force(old.q, old.qd) + beam.dissipation_force(new.q, new.qd)
-    ledger.dissipated -= 0.5 * float(dq @ Qd)
+    if beam.beta > 0.0:
+        Qd = beam.dissipation_force(old.q, old.qd) + beam.dissipation_force(new.q, new.qd)
+        ledger.dissipated -= 0.5 * float(dq @ Qd)
     nd = len(beam.driven)
     ledger.drive -= 0.5 * float(dq[beam.driven] @ (old.lam[:nd] + new.lam[:nd]))
-    Qf = beam.external_force(old.t) + beam.external_force(new.t)
-    ledger.external += 0.5 * float(dq @ Qf)
+    if beam.line_load is not None:
+        Qf = beam.external_force(old.t) + beam.external_force(new.t)
+        ledger.external += 0.5 * float(dq @ Qf)
 
 
 def run(
@@ -197,8 +199,10 @@ def run(
     n_steps = int(math.ceil(solver.t_end / solver.dt - 1e-9))
     h = solver.t_end / n_steps
     pending = sorted(out.snapshot_times)
+    newton = NewtonMatrix()
     stats = {
         "newton_iterations": 0,
+        "factorisations": 0,
         "halvings": 0,
         "elements": beam.n_el,
         "kelvin_voigt_time": beam.beta,
@@ -225,10 +229,11 @@ def run(
     try:
         for k in range(1, n_steps + 1):
             states, its, halvings = advance(
-                beam, state, h, params, max_halvings=solver.max_halvings
+                beam, state, h, params, max_halvings=solver.max_halvings, newton=newton
             )
             stats["newton_iterations"] += its
             stats["halvings"] += halvings
+            stats["factorisations"] = newton.factorisations
             for new in states:
                 _book(beam, state, new, ledger)
                 state = new
