@@ -22,7 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from settether import run_folder
 from settether.analytic import tether_frequencies
+from settether.interrupt import sigterm_as_interrupt
 from settether.plots import save_plots
 from settether.results import RunResult, load_result
 from settether.scenario import Scenario, builtin_names, load_scenario, with_overrides
@@ -78,23 +80,29 @@ def run(
     progress: Callable[[float, int], None] | None = None,
     out: str | Path | None = None,
     plots: bool = True,
+    overwrite: bool = False,
 ) -> RunResult:
     """Run ``scenario``; with ``out``, stream ``contactor.csv`` there while running, then save
-    the results (``results.npz``, ``summary.json``, ``contactor.csv``) and the plots.
+    the results (``results.npz``, ``contactor.csv``), the plots and, last, ``summary.json``.
 
-    ``progress(t, steps)`` is called as the run advances; a KeyboardInterrupt (raised there or
-    by Ctrl-C) ends the run as ``interrupted`` with everything computed so far.
+    ``out`` holding another run is refused (:class:`~settether.results.ResultsError`) unless
+    ``overwrite``, which removes that run's files first (:mod:`settether.run_folder`). A file
+    that cannot be written is named in ``result.write_errors`` (and the summary), the others
+    are still written. ``progress(t, steps)`` is called as the run advances; a
+    KeyboardInterrupt (raised there, by Ctrl-C or, from the main thread, by SIGTERM) ends the
+    run as ``interrupted`` with everything computed so far.
     """
     scenario = select_model(scenario, model)
     if scenario.model == "ffrf":
         from settether.model.run import run as run_model
     else:
         from reference.model import run as run_model
-    result = run_model(scenario, progress=progress, stream_directory=out)
     if out is not None:
-        result.save(out)
-        if plots:
-            save_plots(result, out)
+        run_folder.prepare(out, overwrite=overwrite)
+    with sigterm_as_interrupt():
+        result = run_model(scenario, progress=progress, stream_directory=out)
+        if out is not None:
+            result = run_folder.save(result, out, plots=plots)
     return result
 
 

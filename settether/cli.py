@@ -3,7 +3,7 @@
 ::
 
     settether run [SCENARIO] [--model ffrf|ancf] [--t-end T] [--dt DT] [--out DIR]
-                  [--set key=value ...]
+                  [--overwrite] [--no-plots] [--set key=value ...]
     settether modes [SCENARIO] [--model ffrf|ancf] [--json]
     settether scenarios
     settether derive [SCENARIO] [--set key=value ...] [--force] [--json]
@@ -15,8 +15,10 @@
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
-(everything computed so far is written, and the reason is printed) or a check failed; 2 for
-invalid input (an invalid scenario names the key and the allowed range).
+(everything computed so far is written, and the reason is printed; SIGTERM counts as Ctrl-C)
+or a check failed; 2 for invalid input (an invalid scenario names the key and the allowed
+range; an ``--out`` that holds another run without ``--overwrite``; an unreadable results
+file) and for a run whose files could not all be written (each named; the others are kept).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from pathlib import Path
 
 from settether import api
 from settether.progress import ProgressBar, format_duration
+from settether.results import ResultsError
 from settether.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = ["main"]
@@ -90,6 +93,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--dt", type=float, help="time step, s (solver.dt)")
     run.add_argument("--out", type=Path, help="output directory (default: runs/<scenario>)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument(
+        "--overwrite", action="store_true", help="replace the run already in --out (its files)"
+    )
 
     modes = commands.add_parser("modes", help="linear natural frequencies vs analytic")
     scenario_arguments(modes)
@@ -164,7 +170,9 @@ def _run(args: argparse.Namespace) -> int:
     )
     bar = ProgressBar(scenario.solver.t_end)
     try:
-        result = api.run(scenario, progress=bar, out=out, plots=not args.no_plots)
+        result = api.run(
+            scenario, progress=bar, out=out, plots=not args.no_plots, overwrite=args.overwrite
+        )
     finally:
         bar.close()
     summary = result.summary()
@@ -183,6 +191,10 @@ def _run(args: argparse.Namespace) -> int:
         f"error {summary['energy_balance_error']:.2e}; results in {out}",
         file=sys.stderr,
     )
+    for name, why in result.write_errors.items():
+        print(f"settether: could not write {out / name}: {why}", file=sys.stderr)
+    if result.write_errors:
+        return EXIT_USAGE
     return EXIT_OK if result.status == "completed" else EXIT_RUN_NOT_COMPLETED
 
 
@@ -337,7 +349,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ScenarioError as error:
         print(f"settether: invalid scenario: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except UsageError as error:
+    except (UsageError, ResultsError) as error:
         print(f"settether: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

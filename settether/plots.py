@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from settether.results import RunResult
+from settether.results import RunResult, write_atomic
 
 __all__ = [
     "PLOTS",
@@ -22,6 +22,7 @@ __all__ = [
     "contactor_xz",
     "contactor_trajectory_3d",
     "energy_balance",
+    "save_plot",
     "save_plots",
     "tether_snapshots",
     "twist_history",
@@ -144,16 +145,19 @@ PLOTS: dict[str, Callable[[RunResult], Figure]] = {
 }
 
 
+def save_plot(result: RunResult, directory: str | Path, stem: str, *, dpi: int = 120) -> Path:
+    """Write the plot ``stem`` of :data:`PLOTS` as ``<directory>/<stem>.png``, atomically
+    (:func:`~settether.results.write_atomic`); returns its path."""
+    figure = PLOTS[stem](result)
+    return write_atomic(
+        Path(directory) / f"{stem}.png", lambda fh: figure.savefig(fh, format="png", dpi=dpi)
+    )
+
+
 def save_plots(result: RunResult, directory: str | Path, *, dpi: int = 120) -> list[Path]:
     """Write every plot of :data:`PLOTS` as ``<directory>/<stem>.png``; returns the paths
     (none when the run stored no step)."""
     if len(result.time) == 0:
         return []
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for stem, make in PLOTS.items():
-        path = out / f"{stem}.png"
-        make(result).savefig(path, dpi=dpi)
-        paths.append(path)
-    return paths
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    return [save_plot(result, directory, stem, dpi=dpi) for stem in PLOTS]

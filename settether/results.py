@@ -12,7 +12,9 @@ run directory:
 :class:`Recorder` collects the histories while a run advances and streams ``contactor.csv``
 line by line (flushed), so that a run killed outright still leaves its contactor path; the
 other files are written by :meth:`RunResult.save` when the run completes, fails or is
-interrupted.
+interrupted. Every file is written by :func:`write_atomic` (a temporary file in the same
+folder, flushed to disk, then renamed over the old one): a reader sees the old file or the new
+one, never a part. A file that cannot be read back raises :class:`ResultsError`.
 
 Conventions: global axes with Y the spin axis; X and Z are measured from the spin axis.
 Energies in J, twist in rad, time in s.
@@ -21,10 +23,15 @@ Energies in J, twist in rad, time in s.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
+import os
 import platform
-from collections.abc import Mapping
+import uuid
+import zipfile
+import zlib
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -33,7 +40,16 @@ import numpy as np
 
 from settether.scenario import Scenario, scenario_from_dict
 
-__all__ = ["RunResult", "Recorder", "json_ready", "load_result", "software_versions", "STATUSES"]
+__all__ = [
+    "STATUSES",
+    "Recorder",
+    "ResultsError",
+    "RunResult",
+    "json_ready",
+    "load_result",
+    "software_versions",
+    "write_atomic",
+]
 
 #: how a run can end
 STATUSES = ("completed", "failed", "interrupted")
@@ -51,6 +67,32 @@ HISTORIES: dict[str, tuple[str, int]] = {
     "external_work": ("J", 0),
     "constraint_residual": ("", 0),
 }
+
+
+class ResultsError(ValueError):
+    """A results file or run folder that cannot be used: the message names the file and what
+    is wrong with it."""
+
+
+def write_atomic(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
+    """Write ``path`` atomically: ``write(fh)`` fills a temporary file in the same folder
+    (``.<name>.<random>.tmp``), which is flushed to disk (fsync) and renamed over ``path``
+    (``os.replace``); on any failure the temporary file is removed and ``path`` is untouched.
+
+    Raises the :class:`OSError` of the failing operation (it names the file).
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+    try:
+        with open(tmp, "xb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
 
 
 def software_versions() -> dict[str, str]:
@@ -119,6 +161,10 @@ class RunResult:
     statistics: Mapping[str, Any] = field(default_factory=dict)
     #: software versions (see :func:`software_versions`)
     versions: Mapping[str, str] = field(default_factory=software_versions)
+    #: the plot files written into the run's folder (names; set by :func:`settether.api.run`)
+    plots: tuple[str, ...] = ()
+    #: files of the run's folder that could not be written: name → why (empty: all written)
+    write_errors: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -191,12 +237,23 @@ class RunResult:
             ),
             "energy_balance_error": self.energy_balance_error,
             "statistics": dict(self.statistics),
+            "plots": list(self.plots),
+            "write_errors": dict(self.write_errors),
         }
 
     def save(self, directory: str | Path) -> Path:
-        """Write ``results.npz``, ``summary.json`` and ``contactor.csv`` into ``directory``."""
+        """Write ``results.npz``, ``contactor.csv`` and ``summary.json`` into ``directory``
+        (each atomically, :func:`write_atomic`); an :class:`OSError` names the file that
+        failed."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
+        self.write_npz(out / "results.npz")
+        self.write_csv(out / "contactor.csv")
+        self.write_summary(out / "summary.json")
+        return out
+
+    def write_npz(self, path: str | Path) -> Path:
+        """Write every array and the metadata to ``path`` (``results.npz``), atomically."""
         metadata = {
             "format": "settether-results/1",
             "scenario": self.scenario.to_dict(),
@@ -214,37 +271,87 @@ class RunResult:
         arrays.update(
             states=self.states, snapshot_times=self.snapshot_times, snapshots=self.snapshots
         )
-        tmp = out / "results.tmp.npz"
-        np.savez_compressed(tmp, metadata=np.array(json.dumps(metadata)), **arrays)
-        tmp.replace(out / "results.npz")
-        (out / "summary.json").write_text(
-            json.dumps(json_ready(self.summary()), indent=2, allow_nan=False) + "\n"
+        return write_atomic(
+            path,
+            lambda fh: np.savez_compressed(fh, metadata=np.array(json.dumps(metadata)), **arrays),
         )
-        with open(out / "contactor.csv", "w", newline="") as fh:
-            _write_contactor_rows(fh, self.time, self.contactor_position, header=True)
-        return out
+
+    def write_summary(self, path: str | Path) -> Path:
+        """Write :meth:`summary` to ``path`` (``summary.json``, strict JSON), atomically."""
+        text = json.dumps(json_ready(self.summary()), indent=2, allow_nan=False) + "\n"
+        return write_atomic(path, lambda fh: fh.write(text.encode()))
+
+    def write_csv(self, path: str | Path) -> Path:
+        """Write the contactor path to ``path`` (``contactor.csv``), atomically."""
+        text = io.StringIO(newline="")
+        _write_contactor_rows(text, self.time, self.contactor_position, header=True)
+        return write_atomic(path, lambda fh: fh.write(text.getvalue().encode()))
+
+
+#: the metadata entries :func:`load_result` needs
+_METADATA_KEYS = (
+    "scenario", "model", "status", "message", "t_reached", "steps", "wall_seconds",
+    "statistics", "versions",
+)  # fmt: skip
 
 
 def load_result(path: str | Path) -> RunResult:
-    """Read a run directory (or its ``results.npz``) written by :meth:`RunResult.save`."""
+    """Read a run directory (or its ``results.npz``) written by :meth:`RunResult.save`.
+
+    Raises
+    ------
+    ResultsError
+        naming the file and what is wrong: missing, empty, not a zip archive, truncated or
+        damaged, entries or metadata missing, contents inconsistent.
+    """
     p = Path(path)
     if p.is_dir():
         p = p / "results.npz"
-    with np.load(p, allow_pickle=False) as data:
-        metadata = json.loads(str(data["metadata"]))
-        arrays = {name: data[name] for name in data.files if name != "metadata"}
-    return RunResult(
-        scenario=scenario_from_dict(metadata["scenario"]),
-        model=metadata["model"],
-        status=metadata["status"],
-        message=metadata["message"],
-        t_reached=metadata["t_reached"],
-        steps=metadata["steps"],
-        wall_seconds=metadata["wall_seconds"],
-        statistics=metadata["statistics"],
-        versions=metadata["versions"],
-        **arrays,
-    )
+
+    def error(what: str) -> ResultsError:
+        return ResultsError(f"{p}: {what}")
+
+    try:
+        data = np.load(p, allow_pickle=False)
+    except FileNotFoundError:
+        raise error("no such file") from None
+    except EOFError:
+        raise error("the file is empty") from None
+    except ValueError:  # NumPy's guess: pickled data
+        raise error("not a results archive (neither a zip archive nor a NumPy array)") from None
+    except (OSError, zipfile.BadZipFile) as reason:
+        raise error(f"not a readable zip archive, truncated or damaged ({reason})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise error("holds a single NumPy array, not a results archive")
+    with data:
+        missing = sorted({"metadata", *HISTORIES} - set(data.files))
+        if missing:
+            raise error(f"not a settether results archive: the entries {missing} are missing")
+        try:
+            metadata = json.loads(str(data["metadata"]))
+            arrays = {name: data[name] for name in data.files if name != "metadata"}
+        except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as reason:
+            raise error(f"an entry cannot be read, truncated or damaged ({reason})") from None
+    lacking = [
+        key for key in _METADATA_KEYS if not isinstance(metadata, dict) or key not in metadata
+    ]
+    if lacking:
+        raise error(f"its metadata lacks {lacking}")
+    try:
+        return RunResult(
+            scenario=scenario_from_dict(metadata["scenario"]),
+            model=metadata["model"],
+            status=metadata["status"],
+            message=metadata["message"],
+            t_reached=metadata["t_reached"],
+            steps=metadata["steps"],
+            wall_seconds=metadata["wall_seconds"],
+            statistics=metadata["statistics"],
+            versions=metadata["versions"],
+            **arrays,
+        )
+    except (TypeError, ValueError) as reason:  # ScenarioError is a ValueError
+        raise error(f"inconsistent contents: {reason}") from None
 
 
 def _write_contactor_rows(fh: IO[str], t: np.ndarray, xyz: np.ndarray, *, header: bool) -> None:
@@ -277,6 +384,8 @@ class Recorder:
     stream_directory
         If given, ``contactor.csv`` is created there at once and a row is appended (and
         flushed) at every :meth:`record`, so a killed run still leaves its contactor path.
+        A stream that cannot be written (a full disk, a directory in the way) stops; the run
+        goes on, and the failure is kept in :attr:`write_errors` and the result's.
     """
 
     def __init__(self, stream_directory: str | Path | None = None) -> None:
@@ -285,11 +394,16 @@ class Recorder:
         self._snapshot_times: list[float] = []
         self._snapshots: list[np.ndarray] = []
         self._stream: IO[str] | None = None
+        #: files that could not be written: name → why
+        self.write_errors: dict[str, str] = {}
         if stream_directory is not None:
-            Path(stream_directory).mkdir(parents=True, exist_ok=True)
-            self._stream = open(Path(stream_directory) / "contactor.csv", "w", newline="")
-            _write_contactor_rows(self._stream, np.zeros(0), np.zeros((0, 3)), header=True)
-            self._stream.flush()
+            try:
+                Path(stream_directory).mkdir(parents=True, exist_ok=True)
+                self._stream = open(Path(stream_directory) / "contactor.csv", "w", newline="")
+                _write_contactor_rows(self._stream, np.zeros(0), np.zeros((0, 3)), header=True)
+                self._stream.flush()
+            except OSError as error:
+                self._stream_failed(error, "at the start")
 
     def __len__(self) -> int:
         return len(self._rows["time"])
@@ -305,13 +419,26 @@ class Recorder:
         if state is not None:
             self._states.append(np.asarray(state, dtype=float).copy())
         if self._stream is not None:
-            _write_contactor_rows(
-                self._stream,
-                np.array([quantities["time"]]),
-                np.asarray(quantities["contactor_position"], dtype=float)[None, :],
-                header=False,
-            )
-            self._stream.flush()
+            try:
+                _write_contactor_rows(
+                    self._stream,
+                    np.array([quantities["time"]]),
+                    np.asarray(quantities["contactor_position"], dtype=float)[None, :],
+                    header=False,
+                )
+                self._stream.flush()
+            except OSError as error:
+                self._stream_failed(error, f"at t = {float(quantities['time']):.9g} s")
+
+    def _stream_failed(self, error: OSError, when: str) -> None:
+        """Stop streaming ``contactor.csv`` and keep why."""
+        self.write_errors["contactor.csv"] = f"streaming stopped {when}: {error}"
+        stream, self._stream = self._stream, None
+        if stream is not None:
+            try:
+                stream.close()
+            except OSError:  # the buffered rows fail again: already reported
+                pass
 
     def snapshot(self, t: float, points: np.ndarray) -> None:
         """Store the centreline (n_points, 3) at time t."""
@@ -321,7 +448,10 @@ class Recorder:
     def close(self) -> None:
         """Close the contactor stream (idempotent)."""
         if self._stream is not None:
-            self._stream.close()
+            try:
+                self._stream.close()
+            except OSError as error:
+                self._stream_failed(error, "at the end")
             self._stream = None
 
     def result(self, **fields_: Any) -> RunResult:
@@ -340,6 +470,7 @@ class Recorder:
             states=states,
             snapshot_times=np.asarray(self._snapshot_times, dtype=float),
             snapshots=snaps,
+            write_errors=dict(self.write_errors),
             **arrays,
             **fields_,
         )

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from settether.results import json_ready
+from settether.run_folder import completed_summary
 from settether.scenario import (
     Scenario,
     ScenarioError,
@@ -99,7 +100,9 @@ def parse_grid(items: Iterable[str]) -> dict[str, list[Any]]:
 
 def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) -> dict[str, Any]:
     """Run one case (a plain dict, so it pickles to any worker) unless its directory already
-    holds a completed run; return its summary with ``directory`` and ``skipped`` added.
+    holds a completed run (with its plots if ``plots``: :func:`~.run_folder.completed_summary`;
+    anything else there is replaced); return its summary with ``directory`` and ``skipped``
+    added.
 
     A run ended by Ctrl-C keeps its results and raises :class:`KeyboardInterrupt`.
     """
@@ -107,12 +110,10 @@ def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) ->
 
     scenario = scenario_from_dict(scenario_dict)
     directory = run_directory(root, scenario)
-    summary_path = directory / "summary.json"
-    if summary_path.exists():
-        summary = json.loads(summary_path.read_text())
-        if summary.get("status") == "completed":
-            return {**summary, "directory": str(directory), "skipped": True}
-    result = api.run(scenario, out=directory, plots=plots)
+    summary = completed_summary(directory, plots=plots)
+    if summary is not None:
+        return {**summary, "directory": str(directory), "skipped": True}
+    result = api.run(scenario, out=directory, plots=plots, overwrite=True)
     if result.status == "interrupted":
         raise KeyboardInterrupt(f"{scenario.name}: {result.message}")
     return {**result.summary(), "directory": str(directory), "skipped": False}

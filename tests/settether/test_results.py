@@ -137,3 +137,54 @@ def test_a_row_interrupted_mid_record_is_dropped():
     rec._rows["time"].append(2.0)  # the interrupt landed after the first history of row 3
     result = _result(rec)
     assert len(result.time) == 2 and result.states.shape == (2, 4)
+
+
+def _damaged(tmp_path, how: str):
+    """A results.npz spoiled in one of the ways a killed write or a wrong file leaves it."""
+    rec = Recorder()
+    for t in (0.0, 1.0, 2.0):
+        _record(rec, t)
+    path = _result(rec).save(tmp_path) / "results.npz"
+    whole = path.read_bytes()
+    if how == "empty":
+        path.write_bytes(b"")
+    elif how == "truncated":
+        path.write_bytes(whole[: len(whole) // 2])
+    elif how == "garbage":
+        path.write_bytes(b"this is not a results file\n" * 10)
+    elif how == "single array":
+        with open(path, "wb") as fh:
+            np.save(fh, np.arange(3.0))
+    elif how == "missing keys":
+        np.savez(path, metadata=np.array("{}"), time=np.zeros(2))
+    elif how == "metadata":
+        arrays = dict(np.load(tmp_path / "results.npz"))
+        arrays["metadata"] = np.array(json.dumps({"model": "ffrf"}))
+        np.savez(path, **arrays)
+    elif how == "missing":
+        path.unlink()
+    return path
+
+
+@pytest.mark.parametrize(
+    ("how", "says"),
+    [
+        ("empty", "the file is empty"),
+        ("truncated", "truncated or damaged"),
+        ("garbage", "not a results archive"),
+        ("single array", "single NumPy array"),
+        ("missing keys", "entries ['constraint_residual'"),
+        ("metadata", "metadata lacks ['scenario'"),
+        ("missing", "no such file"),
+    ],
+)
+def test_unreadable_results_raise_one_error_naming_the_file(tmp_path, how, says):
+    from settether.results import ResultsError
+
+    path = _damaged(tmp_path, how)
+    with pytest.raises(ResultsError) as caught:
+        load_result(tmp_path)
+    message = str(caught.value)
+    assert message.startswith(f"{path}: ") and says in message
+    assert "allow_pickle" not in message
+    assert isinstance(caught.value, ValueError)
