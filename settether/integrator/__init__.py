@@ -10,7 +10,7 @@ Use::
 
 from settether.integrator.ali3p import Observer, consistent_initial_state, integrate, step
 from settether.integrator.options import Ali3pOptions
-from settether.integrator.penalty import effective_mass_penalty
+from settether.integrator.penalty import effective_mass_penalty, smallest_scaled_penalty
 from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
@@ -34,5 +34,6 @@ __all__ = [
     "consistent_initial_state",
     "effective_mass_penalty",
     "integrate",
+    "smallest_scaled_penalty",
     "step",
 ]

@@ -1,4 +1,5 @@
-"""A penalty α scaled to the constraints' effective masses (a choice, not part of the method)."""
+"""Penalty choices for ALi3-P: α scaled to the constraints' effective masses (a choice, not part
+of the method), and the smallest scaled penalty with which its iterations reach round-off."""
 
 from __future__ import annotations
 
@@ -8,7 +9,22 @@ from scipy.sparse.linalg import splu
 
 from settether.integrator.system import ConstrainedSystem
 
-__all__ = ["effective_mass_penalty"]
+__all__ = ["effective_mass_penalty", "smallest_scaled_penalty"]
+
+
+def smallest_scaled_penalty(max_iterations: int) -> float:
+    """ρ_min = ε^(−1/N) − 1: the smallest ratio ρ = (Δt²/4) α / m of the scaled penalty to the
+    mass it constrains with which N iterations reduce a constraint residual to round-off ε.
+
+    The augmented-Lagrangian multiplier update (paper eq. 25) and the velocity and
+    acceleration projections reduce the residual of a constraint of effective mass m by about
+    1/(1 + ρ) per iteration; N = ``max_iterations`` of them gain (1 + ρ)^N ≥ 1/ε only if
+    ρ ≥ ρ_min (1.06 for N = 50). With α fixed, ρ falls like Δt²: the default penalty
+    (1e8 1/s²) gives ρ = 6.25e4 at Δt = 0.05 s but 2.5e-3 at Δt = 1e-5 s, where the
+    iterations stall above the tolerances ("Newton did not converge", "velocity projection
+    stalled").
+    """
+    return float(np.finfo(float).eps ** (-1.0 / max_iterations) - 1.0)
 
 
 def effective_mass_penalty(

@@ -10,7 +10,8 @@ The one place where scenario fields become model settings (MODEL.md §2–5):
 - the centreline stations: the kernels evaluate ``output.stations`` equally spaced stations per
   substructure for the snapshots;
 - the ALi3-P options: α = penalty × the largest diagonal entry of M(q⁰) (the penalty is given
-  in 1/s², α in N/m), tolerances relative to the coordinate scale L.
+  in 1/s², α in N/m), raised at small steps so that (Δt²/4)α stays at least ρ_min times that
+  mass; tolerances relative to the coordinate scale L.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 from derivation.kernels import KernelConfig, load_kernels
 from derivation.parameters import ModeCounts, SubstructureProperties
 from settether import analytic
-from settether.integrator import Ali3pOptions
+from settether.integrator import Ali3pOptions, smallest_scaled_penalty
 from settether.scenario import Scenario
 
 __all__ = [
@@ -83,15 +84,21 @@ def load_model_kernels(scenario: Scenario, *, force: bool = False):
 def integrator_options(scenario: Scenario, system, q0: np.ndarray) -> Ali3pOptions:
     """ALi3-P options of ``scenario`` for ``system`` starting at q⁰ (module docstring).
 
-    One penalty α = penalty · max diag M(q⁰) for every constraint. (A per-constraint penalty
+    One penalty α = max(penalty, 4 ρ_min/Δt²) · max diag M(q⁰) for every constraint: at small
+    steps the scenario's penalty would leave the scaled penalty (Δt²/4)α too small against the
+    mass for the multiplier and projection iterations to converge (ρ_min:
+    :func:`~settether.integrator.smallest_scaled_penalty`). (A per-constraint penalty
     from the constraints' effective masses is not available: M is singular in natural
     coordinates, the frames' unit vectors carry almost no mass of their own.)
     """
     solver = scenario.solver
     scale = scenario.tether.length * solver.tolerance
+    # at small steps the penalty is raised to keep (Δt²/4)α/m at ρ_min (smallest_scaled_penalty)
+    rho_min = smallest_scaled_penalty(Ali3pOptions.max_projection_iterations)
+    penalty = max(solver.penalty, 4.0 * rho_min / solver.dt**2)
     return Ali3pOptions(
         dt=solver.dt,
-        alpha=solver.penalty * float(np.max(system.mass(q0).diagonal())),
+        alpha=penalty * float(np.max(system.mass(q0).diagonal())),
         position_tol=scale,
         constraint_tol=scale,
         velocity_tol=scale / solver.dt,
