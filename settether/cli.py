@@ -191,6 +191,8 @@ def _run(args: argparse.Namespace) -> int:
         f"error {summary['energy_balance_error']:.2e}; results in {out}",
         file=sys.stderr,
     )
+    for warning in summary["warnings"]:
+        print(f"settether: warning: {warning}", file=sys.stderr)
     for name, why in result.write_errors.items():
         print(f"settether: could not write {out / name}: {why}", file=sys.stderr)
     if result.write_errors:

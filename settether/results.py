@@ -47,6 +47,7 @@ __all__ = [
     "RunResult",
     "json_ready",
     "load_result",
+    "deviation_strain_energy",
     "software_versions",
     "write_atomic",
 ]
@@ -93,6 +94,16 @@ def write_atomic(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def deviation_strain_energy(scenario: Scenario) -> float:
+    """½ EI κ² L, J: the strain energy of the tether bent uniformly to the arc of its initial
+    deviation (curvature κ, :meth:`~settether.scenario.InitialDeviation.curvature`; EI of the
+    arc's plane: EI_x for ``u``, EI_z for ``w``). The elastic energy of a ``deflection``
+    start, and the scale of the deformation of a ``curvature`` one (0 for ``none``)."""
+    tether, deviation = scenario.tether, scenario.deviation
+    bending = tether.material.EI_x if deviation.plane == "u" else tether.material.EI_z
+    return 0.5 * bending * deviation.curvature(tether.length) ** 2 * tether.length
 
 
 def software_versions() -> dict[str, str]:
@@ -196,19 +207,69 @@ class RunResult:
         return E + self.dissipated_energy - E[0] - self.drive_work - self.external_work
 
     @property
-    def energy_balance_error(self) -> float:
-        """max |balance residual| relative to the largest energy flow or level in the run."""
+    def energy_balance_abs(self) -> float:
+        """max over the stored times of |E + D − E(0) − W_drive − W_ext|, J."""
+        residual = self.energy_balance_residual
+        return float(np.max(np.abs(residual))) if len(residual) else 0.0
+
+    @property
+    def energy_scale(self) -> float:
+        """The energy the balance is measured against, J: the largest energy exchanged in the
+        run, max over time of |E − E(0)|, D, |W_drive| and |W_ext|, or, if larger, the strain
+        energy of the scenario's initial deviation, ½ EI κ² L (the tether bent to the arc of
+        curvature κ, EI of the arc's plane; 0 for a straight start): the deformation the run
+        starts from, so that a run too short to exchange energy is not measured against
+        round-off."""
         if len(self.time) == 0:
             return 0.0
-        scale = max(
-            float(np.max(np.abs(self.total_energy))),
-            float(np.max(np.abs(self.drive_work))),
+        exchanged = max(
+            float(np.max(np.abs(self.total_energy - self.total_energy[0]))),
             float(np.max(np.abs(self.dissipated_energy))),
+            float(np.max(np.abs(self.drive_work))),
             float(np.max(np.abs(self.external_work))),
         )
-        if scale == 0.0:
-            return 0.0
-        return float(np.max(np.abs(self.energy_balance_residual))) / scale
+        return max(exchanged, deviation_strain_energy(self.scenario))
+
+    @property
+    def energy_balance_error(self) -> float:
+        """:attr:`energy_balance_abs` relative to :attr:`energy_scale` (0 when both vanish)."""
+        scale = self.energy_scale
+        return self.energy_balance_abs / scale if scale > 0.0 else 0.0
+
+    @property
+    def energy_balance_bound(self) -> float:
+        """The relative balance error expected of a step that resolves the run's motion:
+        (Ω Δt)² + n · tolerance.
+
+        (Ω Δt)² bounds the second-order error of the trapezoidal rule (ALi3-P) and of
+        generalized-α (the ANCF reference) for motion at the rate Ω (the trapezoidal rule's
+        relative frequency error is (ΩΔt)²/12), Ω the fastest rate the scenario sets: the spin
+        ω_final, the spin-up 2π/ramp_time, the first analytic bending frequency ω₁
+        (:func:`settether.analytic.first_bending_frequency`). n · tolerance bounds the Newton
+        stopping error of n steps, each leaving the coordinates within tolerance · L of the
+        step's solution. A larger error means motion faster than Ω that Δt does not resolve,
+        or a failing integration: refine ``solver.dt``.
+        """
+        from settether.analytic import first_bending_frequency
+
+        spin, solver = self.scenario.spin, self.scenario.solver
+        rate = max(
+            spin.omega_final, 2.0 * math.pi / spin.ramp_time, first_bending_frequency(self.scenario)
+        )
+        return (rate * solver.dt) ** 2 + self.steps * solver.tolerance
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the numbers themselves say is doubtful (empty when nothing is)."""
+        error, bound = self.energy_balance_error, self.energy_balance_bound
+        if error <= bound:
+            return []
+        return [
+            f"energy balance error {error:.3g} ({self.energy_balance_abs:.3g} J of "
+            f"{self.energy_scale:.3g} J) exceeds the {bound:.3g} expected at dt = "
+            f"{self.scenario.solver.dt:g} s: motion faster than the scenario's rates is not "
+            "resolved, or the integration is failing; refine solver.dt"
+        ]
 
     def summary(self) -> dict[str, Any]:
         """The scalar summary written to ``summary.json`` (a stable interface)."""
@@ -236,6 +297,9 @@ class RunResult:
                 math.nan if empty else float(np.max(self.constraint_residual))
             ),
             "energy_balance_error": self.energy_balance_error,
+            "energy_balance_abs": self.energy_balance_abs,
+            "energy_balance_bound": self.energy_balance_bound,
+            "warnings": self.warnings,
             "statistics": dict(self.statistics),
             "plots": list(self.plots),
             "write_errors": dict(self.write_errors),

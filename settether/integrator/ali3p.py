@@ -274,17 +274,23 @@ def _advance(
     options: Ali3pOptions,
     tangent: Tangent,
     depth: int,
+    accepted: Callable[[StepState], None] | None,
 ) -> tuple[StepState, StepReport]:
-    """One step of size dt, retried as two halves (recursively) while halvings remain."""
+    """One step of size dt, retried as two halves (recursively) while halvings remain;
+    ``accepted(state)`` is called with every state reached, the halves' included."""
     factorisations = tangent.factorisations
     try:
-        return step(system, state, dt, options, tangent)
+        end, report = step(system, state, dt, options, tangent)
     except ConvergenceError as failure:
         if depth >= options.max_halvings:
             raise
         wasted = failure.iterations
-    middle, first = _advance(system, state, 0.5 * dt, options, tangent, depth + 1)
-    end, second = _advance(system, middle, 0.5 * dt, options, tangent, depth + 1)
+    else:
+        if accepted is not None:
+            accepted(end)
+        return end, report
+    middle, first = _advance(system, state, 0.5 * dt, options, tangent, depth + 1, accepted)
+    end, second = _advance(system, middle, 0.5 * dt, options, tangent, depth + 1, accepted)
     return end, StepReport(
         iterations=wasted + first.iterations + second.iterations,
         factorisations=tangent.factorisations - factorisations,
@@ -305,6 +311,7 @@ def integrate(
     observer: Observer | None = None,
     observe_every: int = 1,
     record_every: int = 1,
+    accepted: Callable[[StepState], None] | None = None,
 ) -> IntegrationResult:
     """Advance ``n_steps`` steps of ``options.dt`` from ``initial``.
 
@@ -324,6 +331,13 @@ def integrate(
     record_every
         keep every ``record_every``-th state in the histories (0: only the initial and the last
         state; stream the rest through ``observer``).
+    accepted
+        called as ``accepted(state)`` with every state the integration reaches, before the
+        observer of its step: the end of every step and, where a step was halved, of every
+        part of it (quadratures of the run's powers need every part: an energy balance
+        integrated over a halved step from its ends alone is off by the halves' difference).
+        A step that fails after some of its parts were reached leaves them seen: a consumer
+        takes the parts into account at the ``observer`` call of their step.
 
     Returns
     -------
@@ -366,7 +380,7 @@ def integrate(
     started = time.perf_counter()
     try:
         for k in range(1, n_steps + 1):
-            new_state, report = _advance(system, state, options.dt, options, tangent, 0)
+            new_state, report = _advance(system, state, options.dt, options, tangent, 0, accepted)
             for name in _INT_STATS:
                 int_stats[name][k - 1] = getattr(report, name)
             for name in _FLOAT_STATS:

@@ -2,12 +2,21 @@
 
 Per stored step: the contactor's centre and its velocity (global, X and Z from the spin axis),
 the twist of the last section relative to the first (unwrapped), the kinetic, elastic and
-total energy, and the largest constraint residual. Accumulated over *every* step by the
-trapezoidal rule, the quadrature of the integrator's own time discretisation:
+total energy, and the largest constraint residual. Accumulated over *every* step, in the
+integrator's own time discretisation:
 
     D(t)       = ∫ q̇ᵀ C q̇ dt             (dissipated by internal damping, = −∫ q̇ᵀQ_d dt)
     W_drive(t) = ∫ λᵀ Φ_t dt = −∫ λ_driveᵀ ṗ_0 dt   (work of the drive's reactions −Φ_qᵀλ)
     W_ext(t)   = ∫ q̇ᵀ Q_f dt               (work of the drag)
+
+over every part of a step the integrator halved (:meth:`OutputTracker.accept`): W_drive and
+W_ext by the trapezoidal rule, D as the trapezoidal rule dissipates it, h q̇_{n+½}ᵀ C q̇_{n+½}
+per step of size h with q̇_{n+½} = (q̇_n + q̇_{n+1})/2: for constant M, C, K that is exactly
+E_n − E_{n+1} of the scheme, whereas the trapezoidal quadrature of the power q̇ᵀCq̇ exceeds
+it by (h/4) (q̇_{n+1} − q̇_n)ᵀ C (q̇_{n+1} − q̇_n), large for the modes the step does not
+resolve. (Both matter on a ``deflection`` start, whose first steps are halved: integrated
+over the whole steps from their ends with the quadrature of the power, the balance of the
+first step at n = 3 was off by 2.6e-5 J, now 1.3e-7 J.)
 
 so that the exact solution satisfies T + U + D = E(0) + W_drive + W_ext (Q_v does no work:
 the co-rotational inertia force is the exact Lagrangian one, MODEL.md §4).
@@ -60,18 +69,16 @@ class OutputTracker:
         self.external_work = 0.0
         self._twist = 0.0
         self._raw_twist = 0.0
-        self._last: tuple[float, float, float, float] | None = None
+        #: (t, q̇, drive power, drag power) of the last state accumulated
+        self._last: tuple[float, np.ndarray, float, float] | None = None
+        #: the same of the states reached since, not yet accumulated (:meth:`accept`)
+        self._parts: list[tuple[float, np.ndarray, float, float]] = []
         #: step number of the last stored state
         self.stored_step = -1
 
     def _powers(self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float):
         s = self.system
-        return (
-            t,
-            s.damping_power(qd),
-            s.drive_power(lam, t),
-            s.external_power(q, qd, t),
-        )
+        return (t, qd, s.drive_power(lam, t), s.external_power(q, qd, t))
 
     def start(self, t: float, q: np.ndarray, qd: np.ndarray, lam: np.ndarray) -> None:
         """Observe the initial state (stored, and its snapshots taken)."""
@@ -80,17 +87,24 @@ class OutputTracker:
         self.store(0, t, q, qd)
         self._take_snapshots(t, q)
 
+    def accept(self, t: float, q: np.ndarray, qd: np.ndarray, lam: np.ndarray) -> None:
+        """Observe a state the integrator reached: the end of a step or of a part of a halved
+        step (the integrals are taken over every part at the step's :meth:`advance`)."""
+        self._parts.append(self._powers(q, qd, lam, t))
+
     def advance(
         self, k: int, t: float, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, residual: float
     ) -> None:
-        """Observe step k (every step): accumulate the integrals; store when due."""
-        now = self._powers(q, qd, lam, t)
-        t0, d0, w0, e0 = self._last
-        half = 0.5 * (t - t0)
-        self.dissipated += half * (d0 + now[1])
-        self.drive_work += half * (w0 + now[2])
-        self.external_work += half * (e0 + now[3])
-        self._last = now
+        """Observe step k (every step): accumulate the integrals over its parts (those
+        :meth:`accept` saw, else the step as a whole); store when due."""
+        parts, self._parts = self._parts or [self._powers(q, qd, lam, t)], []
+        for now in parts:
+            t0, qd0, w0, e0 = self._last
+            h = now[0] - t0
+            self.dissipated += h * self.system.damping_power(0.5 * (qd0 + now[1]))
+            self.drive_work += 0.5 * h * (w0 + now[2])
+            self.external_work += 0.5 * h * (e0 + now[3])
+            self._last = now
         raw = self.system.twist(q)
         self._twist += float(np.angle(np.exp(1j * (raw - self._raw_twist))))
         self._raw_twist = raw

@@ -102,7 +102,12 @@ def run(
             if progress is not None:
                 progress(new_state.t, k)
 
-        result = integrate(system, state, n_steps, options, observer=observe, record_every=0)
+        def accept(new_state) -> None:
+            tracker.accept(new_state.t, new_state.q, new_state.qd, new_state.lam)
+
+        result = integrate(
+            system, state, n_steps, options, observer=observe, record_every=0, accepted=accept
+        )
         final = result.final
         if tracker.stored_step != result.stats.steps:  # the last state reached, always stored
             tracker.store(result.stats.steps, final.t, final.q, final.qd)

@@ -3,8 +3,9 @@
 Without damping, drive and drag the co-rotational inertia is exactly Lagrangian (eq. 19), so
 T + U is a first integral; the trapezoidal ALi3-P integrator keeps it up to its Newton and
 projection tolerances and the O(Δt²) error of the nonlinear terms. With damping and the spin
-drive, E(t) + D(t) = E(0) + W_drive(t), D and W_drive accumulated by the trapezoidal rule from
-the damping power q̇ᵀCq̇ and the drive's reaction power −λ_driveᵀṗ_0.
+drive, E(t) + D(t) = E(0) + W_drive(t), D and W_drive accumulated over every part of every
+step (the halves of halved steps included), W_drive by the trapezoidal rule from the drive's
+reaction power −λ_driveᵀṗ_0, D as the trapezoidal rule dissipates, h q̇_{n+½}ᵀCq̇_{n+½}.
 """
 
 import numpy as np
@@ -64,3 +65,24 @@ def test_kelvin_voigt_time_defaults_to_the_first_bending_frequency():
     assert law == "kelvin-voigt" and beta == pytest.approx(2 * 0.05 / omega_1, rel=1e-14)
     explicit = api.load("quick", ["damping.law='kelvin-voigt'", "damping.kelvin_voigt_time=0.3"])
     assert damping_setting(explicit) == ("kelvin-voigt", 0.3)
+
+
+def test_a_deflection_start_balances_through_its_halved_steps():
+    """The bent tether (n = 3) released at rest: its first steps fail Newton and are halved.
+    Integrated over the whole steps from their ends, with the trapezoidal quadrature of the
+    damping power, the balance was off by 1.9e-4 J of E(0) = 0.04 J after four steps (issue 11:
+    2e-3 to 8e-3 over 1200 s); over every part, in the scheme's own dissipation, 4e-7 J."""
+    overrides = ["spin.omega_final=0", "deviation.kind=deflection", "ffrf.substructures=3"]
+    result = run(api.load("quick", [*overrides, "solver.t_end=0.2", "output.every=1"]))
+    assert result.status == "completed" and result.statistics["halved_steps"] > 0
+    assert result.dissipated_energy[-1] > 0.0
+    assert result.energy_balance_error <= result.energy_balance_bound
+    assert result.warnings == []
+
+
+def test_a_run_too_short_to_exchange_energy_is_not_measured_against_round_off():
+    """0.1 s of spin-up exchanges 1e-16 J: its balance error was 0.44 relative to that."""
+    result = run(api.load("quick", ["solver.t_end=0.1"]))
+    assert result.status == "completed"
+    assert np.max(np.abs(result.total_energy)) < 1e-12  # nothing exchanged yet
+    assert result.energy_balance_error < 1e-12 and result.warnings == []

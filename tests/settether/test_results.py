@@ -6,7 +6,13 @@ import json
 import numpy as np
 import pytest
 
-from settether.results import HISTORIES, Recorder, RunResult, load_result
+from settether.results import (
+    HISTORIES,
+    Recorder,
+    RunResult,
+    deviation_strain_energy,
+    load_result,
+)
 from settether.scenario import load_scenario
 
 SCENARIO = load_scenario("quick")
@@ -80,7 +86,9 @@ def test_summary_interface(tmp_path):
     assert summary["contactor_max_abs"]["x"] == pytest.approx(np.sin(2.0))
     assert summary["contactor_final"]["z"] == pytest.approx(np.cos(2.0))
     assert summary["twist_max_deg"] == pytest.approx(np.degrees(0.01 * np.sin(2.0)))
-    assert summary["energy_balance_error"] == pytest.approx(0.0, abs=1e-15)
+    # the balance closes to the round-off of sums of E(0) = 5 J
+    assert summary["energy_balance_abs"] == pytest.approx(0.0, abs=4 * np.finfo(float).eps * 5.0)
+    assert summary["warnings"] == []
     rows = list(csv.reader(open(tmp_path / "contactor.csv")))
     assert rows[0] == ["t", "x", "y", "z"] and len(rows) == 4
 
@@ -97,8 +105,38 @@ def test_energy_balance_error_detects_a_leak():
         for k in ("scenario", "model", "status", "message", "t_reached", "steps", "wall_seconds")
     }
     leaked = RunResult(**fields, **rows)
-    # residual 0.5 J against the largest energy level, E(1) + 0.5 = 5.7 J
-    assert leaked.energy_balance_error == pytest.approx(0.5 / 5.7)
+    # residual 0.5 J against the largest energy exchanged: |E − E(0)| = 0.2 + 0.5 J at t = 1
+    # (D = 0.1 J, W = 0.3 J), above the deviation's strain energy ½ EI κ² L
+    exchanged = 0.7
+    assert deviation_strain_energy(SCENARIO) < exchanged
+    assert leaked.energy_balance_abs == pytest.approx(0.5)
+    assert leaked.energy_balance_error == pytest.approx(0.5 / exchanged)
+    assert leaked.energy_balance_error > leaked.energy_balance_bound
+    assert leaked.warnings and "refine solver.dt" in leaked.warnings[0]
+    assert leaked.summary()["warnings"] == leaked.warnings
+    assert _result(rec).warnings == []  # the balanced run
+
+
+def test_energy_scale_is_the_deviation_strain_energy_when_little_is_exchanged():
+    """½ EI κ² L of the quick tether's arc (plane u, EI_x): a run that exchanges 1e-16 J is
+    not measured against round-off (issue 11: 0.44 on 0.1 s runs)."""
+    rec = Recorder()
+    for t in (0.0, 1.0):
+        _record(rec, t, E0=0.0)
+    tiny = _result(rec)
+    rows = {name: getattr(tiny, name) * 1e-16 for name in HISTORIES}
+    rows["kinetic_energy"] = rows["kinetic_energy"] * 1.5  # a 50 % imbalance of 1e-16 J
+    fields = {
+        k: getattr(tiny, k)
+        for k in ("scenario", "model", "status", "message", "t_reached", "steps", "wall_seconds")
+    }
+    result = RunResult(**fields, **rows)
+    tether, kappa = SCENARIO.tether, SCENARIO.deviation.curvature(SCENARIO.tether.length)
+    assert result.energy_scale == pytest.approx(
+        0.5 * tether.material.EI_x * kappa**2 * tether.length
+    )
+    assert result.energy_balance_abs == pytest.approx(0.1e-16)
+    assert result.energy_balance_error < 1e-12 and result.warnings == []
 
 
 def test_streamed_contactor_survives_without_close(tmp_path):

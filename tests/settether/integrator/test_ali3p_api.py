@@ -62,6 +62,27 @@ def test_halving_takes_the_run_further():
     assert halved.stats.halvings[-1] > 0 and halved.stats.halvings[:-1].sum() == 0
 
 
+def test_accepted_sees_every_part_of_a_halved_step():
+    """Quadratures of a run's powers need the halves of a halved step (issue 11, item 15)."""
+    options = Ali3pOptions(dt=0.1, alpha=1e6, max_halvings=4)
+    initial = consistent_initial_state(EXPLODING, np.zeros(2), np.zeros(2), options=options)
+    parts, ends = [], []
+    result = integrate(
+        EXPLODING, initial, round(2 * ESCAPE_TIME / 0.1), options,
+        observer=lambda k, s, r: ends.append(s.t), accepted=lambda s: parts.append(s.t),
+    )  # fmt: skip
+    assert result.status == "failed" and result.stats.halvings.sum() > 0
+    times = np.array(parts)
+    assert np.all(np.diff(times) > 0.0) and set(ends) <= set(parts)
+    # up to the last step completed: the ends of the whole steps and the halves of the halved
+    # ones; beyond it, the parts reached of the step that failed
+    done = times[times <= result.final.t]
+    steps = np.diff(np.concatenate([[0.0], done]))
+    assert np.isclose(done[-1], result.final.t) and np.isclose(steps.sum(), result.final.t)
+    assert np.any(steps < 0.1 - 1e-12)  # the halved step (0.5 -> 0.6 s) in its halves
+    assert np.any(times > result.final.t)
+
+
 def test_interrupt_keeps_the_steps_so_far():
     system, options, initial = four_bar_setup()
 
