@@ -29,7 +29,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from settether import api
+from settether import api, run_folder
 from settether.progress import ProgressBar, format_duration
 from settether.results import ResultsError
 from settether.scenario import Scenario, ScenarioError, load_scenario
@@ -162,7 +162,8 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 
 def _run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
-    out = _output_directory(args.out if args.out is not None else Path("runs") / scenario.name)
+    out = args.out if args.out is not None else Path("runs") / scenario.name
+    run_folder.prepare(out, overwrite=args.overwrite)  # refused before any work is done
     print(
         f"settether: running {scenario.name!r} with the {scenario.model} model to "
         f"t = {scenario.solver.t_end:g} s (dt = {scenario.solver.dt:g} s) -> {out}",
