@@ -250,26 +250,42 @@ class RunResult:
         step's solution. A larger error means motion faster than Ω that Δt does not resolve,
         or a failing integration: refine ``solver.dt``.
         """
+        solver = self.scenario.solver
+        return (self.fastest_rate * solver.dt) ** 2 + self.steps * solver.tolerance
+
+    @property
+    def fastest_rate(self) -> float:
+        """Ω, rad/s: the fastest rate the scenario sets, max(ω_final, 2π/ramp_time, ω₁)
+        (:attr:`energy_balance_bound`)."""
         from settether.analytic import first_bending_frequency
 
-        spin, solver = self.scenario.spin, self.scenario.solver
-        rate = max(
+        spin = self.scenario.spin
+        return max(
             spin.omega_final, 2.0 * math.pi / spin.ramp_time, first_bending_frequency(self.scenario)
         )
-        return (rate * solver.dt) ** 2 + self.steps * solver.tolerance
 
     @property
     def warnings(self) -> list[str]:
-        """What the numbers themselves say is doubtful (empty when nothing is)."""
+        """What the numbers themselves say is doubtful (empty when nothing is): a step too
+        coarse for the scenario's fastest rate (Ω Δt > 1 rad: its bound vouches for nothing),
+        an energy balance error above :attr:`energy_balance_bound`."""
+        dt = self.scenario.solver.dt
+        found = []
+        if self.fastest_rate * dt > 1.0:
+            found.append(
+                f"dt = {dt:g} s is coarse for the scenario's fastest rate "
+                f"{self.fastest_rate:.3g} rad/s (spin, spin-up or first bending): "
+                f"{self.fastest_rate * dt:.3g} rad per step; refine solver.dt"
+            )
         error, bound = self.energy_balance_error, self.energy_balance_bound
-        if error <= bound:
-            return []
-        return [
-            f"energy balance error {error:.3g} ({self.energy_balance_abs:.3g} J of "
-            f"{self.energy_scale:.3g} J) exceeds the {bound:.3g} expected at dt = "
-            f"{self.scenario.solver.dt:g} s: motion faster than the scenario's rates is not "
-            "resolved, or the integration is failing; refine solver.dt"
-        ]
+        if error > bound:
+            found.append(
+                f"energy balance error {error:.3g} ({self.energy_balance_abs:.3g} J of "
+                f"{self.energy_scale:.3g} J) exceeds the {bound:.3g} expected at dt = {dt:g} s: "
+                "motion faster than the scenario's rates is not resolved, or the integration "
+                "is failing; refine solver.dt"
+            )
+        return found
 
     def summary(self) -> dict[str, Any]:
         """The scalar summary written to ``summary.json`` (a stable interface)."""

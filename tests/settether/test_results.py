@@ -1,6 +1,7 @@
 """The shared results format: recording, saving, loading, summary, energy balance."""
 
 import csv
+import dataclasses
 import json
 
 import numpy as np
@@ -226,3 +227,18 @@ def test_unreadable_results_raise_one_error_naming_the_file(tmp_path, how, says)
     assert message.startswith(f"{path}: ") and says in message
     assert "allow_pickle" not in message
     assert isinstance(caught.value, ValueError)
+
+
+def test_a_step_too_coarse_for_the_scenario_is_warned_about():
+    """`--dt 2.5` on quick (issue 11): Ω = 2π/ramp_time = 0.63 rad/s, Ω Δt = 1.57 rad per step,
+    beyond what the bound (Ω Δt)² can vouch for; Δt = 0.05 s is not warned about."""
+    from settether.scenario import with_overrides
+
+    rec = Recorder()
+    for t in (0.0, 1.0, 2.0):
+        _record(rec, t)
+    fine = _result(rec)
+    assert fine.fastest_rate == pytest.approx(2 * np.pi / SCENARIO.spin.ramp_time)
+    assert fine.warnings == []
+    coarse = dataclasses.replace(fine, scenario=with_overrides(SCENARIO, {"solver.dt": 2.5}))
+    assert len(coarse.warnings) == 1 and "1.57 rad per step" in coarse.warnings[0]
