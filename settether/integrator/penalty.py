@@ -12,19 +12,22 @@ from settether.integrator.system import ConstrainedSystem
 __all__ = ["effective_mass_penalty", "smallest_scaled_penalty"]
 
 
-def smallest_scaled_penalty(max_iterations: int) -> float:
-    """ρ_min = ε^(−1/N) − 1: the smallest ratio ρ = (Δt²/4) α / m of the scaled penalty to the
-    mass it constrains with which N iterations reduce a constraint residual to round-off ε.
+def smallest_scaled_penalty(contraction: float = 0.1) -> float:
+    """ρ_min = 1/c − 1: the smallest ratio ρ = (Δt²/4) α / m of the scaled penalty to the mass
+    it constrains with which each iteration of the multiplier update and of the projections
+    reduces a constraint residual by at least the factor c (default 0.1: a decimal digit per
+    iteration, round-off in 16 of the 30 Newton and 50 projection iterations allowed).
 
-    The augmented-Lagrangian multiplier update (paper eq. 25) and the velocity and
-    acceleration projections reduce the residual of a constraint of effective mass m by about
-    1/(1 + ρ) per iteration; N = ``max_iterations`` of them gain (1 + ρ)^N ≥ 1/ε only if
-    ρ ≥ ρ_min (1.06 for N = 50). With α fixed, ρ falls like Δt²: the default penalty
-    (1e8 1/s²) gives ρ = 6.25e4 at Δt = 0.05 s but 2.5e-3 at Δt = 1e-5 s, where the
-    iterations stall above the tolerances ("Newton did not converge", "velocity projection
-    stalled").
+    These iterations (paper eq. 25 and the velocity and acceleration projections) reduce the
+    residual of a constraint of effective mass m by about 1/(1 + ρ) per iteration. With α fixed,
+    ρ falls like Δt²: the default penalty (1e8 1/s²) gives ρ = 6.25e4 at Δt = 0.05 s but
+    2.5e-3 at Δt = 1e-5 s, where they stall above the tolerances ("Newton did not converge",
+    "velocity projection stalled"). Measured (quick, deflection start, Δt = 1e-4 s over
+    0.05 s): ρ = 1 and 2 fail, 5 to 6.25e4 complete.
     """
-    return float(np.finfo(float).eps ** (-1.0 / max_iterations) - 1.0)
+    if not 0.0 < contraction < 1.0:
+        raise ValueError(f"contraction must be in (0, 1), got {contraction}")
+    return 1.0 / contraction - 1.0
 
 
 def effective_mass_penalty(

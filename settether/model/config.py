@@ -94,7 +94,7 @@ def integrator_options(scenario: Scenario, system, q0: np.ndarray) -> Ali3pOptio
     solver = scenario.solver
     scale = scenario.tether.length * solver.tolerance
     # at small steps the penalty is raised to keep (Δt²/4)α/m at ρ_min (smallest_scaled_penalty)
-    rho_min = smallest_scaled_penalty(Ali3pOptions.max_projection_iterations)
+    rho_min = smallest_scaled_penalty()
     penalty = max(solver.penalty, 4.0 * rho_min / solver.dt**2)
     return Ali3pOptions(
         dt=solver.dt,
