@@ -3,7 +3,7 @@
 ::
 
     settether run [SCENARIO] [--model ffrf|ancf] [--t-end T] [--dt DT] [--out DIR]
-                  [--set key=value ...]
+                  [--overwrite] [--no-plots] [--set key=value ...]
     settether modes [SCENARIO] [--model ffrf|ancf] [--damped] [--json]
     settether scenarios
     settether derive [SCENARIO] [--set key=value ...] [--force] [--json]
@@ -17,9 +17,11 @@
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
-(everything computed so far is written, and the reason is printed), a check failed or a spin
-rate of ``stability`` had no relative equilibrium; 2 for
-invalid input (an invalid scenario names the key and the allowed range).
+(everything computed so far is written, and the reason is printed; SIGTERM counts as Ctrl-C),
+a check failed or a spin rate of ``stability`` had no relative equilibrium; 2 for invalid
+input (an invalid scenario names the key and the allowed range; an ``--out`` that holds
+another run without ``--overwrite``; an unreadable results file) and for a run whose files
+could not all be written (each named; the others are kept).
 """
 
 from __future__ import annotations
@@ -32,8 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-from settether import api
+from settether import api, run_folder
 from settether.progress import ProgressBar, format_duration
+from settether.results import ResultsError
 from settether.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = ["main"]
@@ -117,6 +120,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--dt", type=float, help="time step, s (solver.dt)")
     run.add_argument("--out", type=Path, help="output directory (default: runs/<scenario>)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument(
+        "--overwrite", action="store_true", help="replace the run already in --out (its files)"
+    )
 
     modes = commands.add_parser("modes", help="linear natural frequencies vs analytic")
     scenario_arguments(modes)
@@ -200,7 +206,8 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 
 def _run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
-    out = _output_directory(args.out if args.out is not None else Path("runs") / scenario.name)
+    out = args.out if args.out is not None else Path("runs") / scenario.name
+    run_folder.prepare(out, overwrite=args.overwrite)  # refused before any work is done
     print(
         f"settether: running {scenario.name!r} with the {scenario.model} model to "
         f"t = {scenario.solver.t_end:g} s (dt = {scenario.solver.dt:g} s) -> {out}",
@@ -208,7 +215,9 @@ def _run(args: argparse.Namespace) -> int:
     )
     bar = ProgressBar(scenario.solver.t_end)
     try:
-        result = api.run(scenario, progress=bar, out=out, plots=not args.no_plots)
+        result = api.run(
+            scenario, progress=bar, out=out, plots=not args.no_plots, overwrite=args.overwrite
+        )
     finally:
         bar.close()
     summary = result.summary()
@@ -227,6 +236,12 @@ def _run(args: argparse.Namespace) -> int:
         f"error {summary['energy_balance_error']:.2e}; results in {out}",
         file=sys.stderr,
     )
+    for warning in summary["warnings"]:
+        print(f"settether: warning: {warning}", file=sys.stderr)
+    for name, why in result.write_errors.items():
+        print(f"settether: could not write {out / name}: {why}", file=sys.stderr)
+    if result.write_errors:
+        return EXIT_USAGE
     return EXIT_OK if result.status == "completed" else EXIT_RUN_NOT_COMPLETED
 
 
@@ -449,7 +464,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ScenarioError as error:
         print(f"settether: invalid scenario: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except UsageError as error:
+    except (UsageError, ResultsError) as error:
         print(f"settether: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -30,14 +30,14 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import zipfile
-import zlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
-from settether.results import json_ready
+from settether.interrupt import sigterm_as_interrupt
+from settether.results import json_ready, write_atomic
+from settether.run_folder import completed_summary
 from settether.scenario import (
     Scenario,
     ScenarioError,
@@ -48,7 +48,6 @@ from settether.scenario import (
 from settether.termination import (
     running_case,
     stop_workers,
-    terminate_as_interrupt,
     worker_signals,
 )
 
@@ -122,30 +121,11 @@ def parse_grid(items: Iterable[str]) -> dict[str, list[Any]]:
     return axes
 
 
-def completed_summary(directory: str | Path) -> dict[str, Any] | None:
-    """The summary of the completed run the case folder ``directory`` holds, or None if it
-    holds none: no ``summary.json``, one that does not parse (e.g. cut short by a kill) or
-    whose status is not ``completed``, or a ``results.npz`` that is missing, not a zip
-    archive, or fails the archive's CRC-32 checks (truncated or overwritten)."""
-    directory = Path(directory)
-    try:
-        summary = json.loads((directory / "summary.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):  # ValueError: JSONDecodeError and UnicodeDecodeError
-        return None
-    if not isinstance(summary, dict) or summary.get("status") != "completed":
-        return None
-    try:
-        with zipfile.ZipFile(directory / "results.npz") as archive:
-            if archive.testzip() is not None:
-                return None
-    except (OSError, EOFError, zipfile.BadZipFile, zlib.error):
-        return None
-    return summary
-
-
 def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) -> dict[str, Any]:
     """Run one case (a plain dict, so it pickles to any worker) unless its directory already
-    holds a completed run; return its summary with ``directory`` and ``skipped`` added.
+    holds a completed run (with its plots if ``plots``: :func:`~.run_folder.completed_summary`;
+    anything else there is replaced); return its summary with ``directory`` and ``skipped``
+    added.
 
     A run ended by Ctrl-C keeps its results and raises :class:`KeyboardInterrupt`.
     """
@@ -153,12 +133,10 @@ def run_one(scenario_dict: Mapping[str, Any], root: str, plots: bool = False) ->
 
     scenario = scenario_from_dict(scenario_dict)
     directory = run_directory(root, scenario)
-    summary = completed_summary(directory)
+    summary = completed_summary(directory, plots=plots)
     if summary is not None:
         return {**summary, "directory": str(directory), "skipped": True}
-    # Not done: no folder yet, or one an interrupted, failed, killed or damaged run left. The
-    # case runs again into the same folder, replacing what it holds.
-    result = api.run(scenario, out=directory, plots=plots)
+    result = api.run(scenario, out=directory, plots=plots, overwrite=True)
     if result.status == "interrupted":
         raise KeyboardInterrupt(f"{scenario.name}: {result.message}")
     return {**result.summary(), "directory": str(directory), "skipped": False}
@@ -188,7 +166,8 @@ def run_sweep(
 
     def write_index() -> None:
         done = [row for row in rows if row is not None]
-        (root / INDEX).write_text(json.dumps(json_ready({"cases": done}), indent=1) + "\n")
+        text = json.dumps(json_ready({"cases": done}), indent=1) + "\n"
+        write_atomic(root / INDEX, lambda fh: fh.write(text.encode()))
 
     def finish(i: int, summary: dict[str, Any]) -> None:
         rows[i] = summary
@@ -196,7 +175,7 @@ def run_sweep(
         if on_done is not None:
             on_done(summary)
 
-    with terminate_as_interrupt():
+    with sigterm_as_interrupt():
         try:
             _run_cases(payloads, str(root), plots, workers, client, finish)
         except KeyboardInterrupt:
@@ -248,10 +227,11 @@ def _run_on_pool(
     """Run the cases on ``workers`` local processes, at most ``workers`` in flight (so that
     after a stop no queued case starts), calling ``finish(i, summary)`` as each one ends.
 
-    On KeyboardInterrupt (Ctrl-C, or SIGTERM under :func:`terminate_as_interrupt`) the
-    workers are told to stop (:func:`~settether.termination.stop_workers`), the cases that
-    finished meanwhile are still passed to ``finish``, and the pool's processes have ended
-    when the interrupt is raised again.
+    On KeyboardInterrupt (Ctrl-C, or SIGTERM under
+    :func:`~settether.interrupt.sigterm_as_interrupt`) the workers are told to stop
+    (:func:`~settether.termination.stop_workers`), the cases that finished meanwhile are still
+    passed to ``finish``, and the pool's processes have ended when the interrupt is raised
+    again.
     """
     with ProcessPoolExecutor(max_workers=workers, initializer=worker_signals) as pool:
         queue = iter(enumerate(payloads))

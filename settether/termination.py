@@ -5,7 +5,7 @@ a sweep end as ``interrupted`` by themselves. SIGTERM (``kill``, ``timeout``, a 
 scheduler's time limit, ``docker stop``) reaches one process only, the sweep's, and by default
 kills it outright, leaving its workers to run on. Here:
 
-- :func:`terminate_as_interrupt`: while the sweep runs, SIGTERM raises
+- :func:`settether.interrupt.sigterm_as_interrupt`: while the sweep runs, SIGTERM raises
   :class:`KeyboardInterrupt` in its main thread, as Ctrl-C does;
 - :func:`stop_workers`: the sweep passes the termination on to its worker processes (SIGTERM);
 - :func:`worker_signals` (the pool's initializer) and :func:`running_case` (around each case
@@ -19,35 +19,15 @@ from __future__ import annotations
 
 import os
 import signal
-import threading
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 
-__all__ = ["running_case", "stop_workers", "terminate_as_interrupt", "worker_signals"]
+__all__ = ["running_case", "stop_workers", "worker_signals"]
 
 #: this worker process received SIGTERM or SIGINT (set by :func:`_stop_requested`)
 _stopping = False
 #: a case is running in this worker process (set by :func:`running_case`)
 _running = False
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt(f"stopped by {signal.Signals(signum).name}")
-
-
-@contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM raises :class:`KeyboardInterrupt` in the main thread; the
-    previous handler is restored after. Outside the main thread (where Python cannot set
-    signal handlers) the block runs unchanged."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def stop_workers(pids: Iterable[int]) -> None:

@@ -1,4 +1,5 @@
-"""A penalty α scaled to the constraints' effective masses (a choice, not part of the method)."""
+"""Penalty choices for ALi3-P: α scaled to the constraints' effective masses (a choice, not part
+of the method), and the smallest scaled penalty with which its iterations reach round-off."""
 
 from __future__ import annotations
 
@@ -8,7 +9,25 @@ from scipy.sparse.linalg import splu
 
 from settether.integrator.system import ConstrainedSystem
 
-__all__ = ["effective_mass_penalty"]
+__all__ = ["effective_mass_penalty", "smallest_scaled_penalty"]
+
+
+def smallest_scaled_penalty(contraction: float = 0.1) -> float:
+    """ρ_min = 1/c − 1: the smallest ratio ρ = (Δt²/4) α / m of the scaled penalty to the mass
+    it constrains with which each iteration of the multiplier update and of the projections
+    reduces a constraint residual by at least the factor c (default 0.1: a decimal digit per
+    iteration, round-off in 16 of the 30 Newton and 50 projection iterations allowed).
+
+    These iterations (paper eq. 25 and the velocity and acceleration projections) reduce the
+    residual of a constraint of effective mass m by about 1/(1 + ρ) per iteration. With α fixed,
+    ρ falls like Δt²: the default penalty (1e8 1/s²) gives ρ = 6.25e4 at Δt = 0.05 s but
+    2.5e-3 at Δt = 1e-5 s, where they stall above the tolerances ("Newton did not converge",
+    "velocity projection stalled"). Measured (quick, deflection start, Δt = 1e-4 s over
+    0.05 s): ρ = 1 and 2 fail, 5 to 6.25e4 complete.
+    """
+    if not 0.0 < contraction < 1.0:
+        raise ValueError(f"contraction must be in (0, 1), got {contraction}")
+    return 1.0 / contraction - 1.0
 
 
 def effective_mass_penalty(

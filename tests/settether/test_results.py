@@ -1,12 +1,19 @@
 """The shared results format: recording, saving, loading, summary, energy balance."""
 
 import csv
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
-from settether.results import HISTORIES, Recorder, RunResult, load_result
+from settether.results import (
+    HISTORIES,
+    Recorder,
+    RunResult,
+    deviation_strain_energy,
+    load_result,
+)
 from settether.scenario import load_scenario
 
 SCENARIO = load_scenario("quick")
@@ -80,7 +87,9 @@ def test_summary_interface(tmp_path):
     assert summary["contactor_max_abs"]["x"] == pytest.approx(np.sin(2.0))
     assert summary["contactor_final"]["z"] == pytest.approx(np.cos(2.0))
     assert summary["twist_max_deg"] == pytest.approx(np.degrees(0.01 * np.sin(2.0)))
-    assert summary["energy_balance_error"] == pytest.approx(0.0, abs=1e-15)
+    # the balance closes to the round-off of sums of E(0) = 5 J
+    assert summary["energy_balance_abs"] == pytest.approx(0.0, abs=4 * np.finfo(float).eps * 5.0)
+    assert summary["warnings"] == []
     rows = list(csv.reader(open(tmp_path / "contactor.csv")))
     assert rows[0] == ["t", "x", "y", "z"] and len(rows) == 4
 
@@ -97,8 +106,38 @@ def test_energy_balance_error_detects_a_leak():
         for k in ("scenario", "model", "status", "message", "t_reached", "steps", "wall_seconds")
     }
     leaked = RunResult(**fields, **rows)
-    # residual 0.5 J against the largest energy level, E(1) + 0.5 = 5.7 J
-    assert leaked.energy_balance_error == pytest.approx(0.5 / 5.7)
+    # residual 0.5 J against the largest energy exchanged: |E − E(0)| = 0.2 + 0.5 J at t = 1
+    # (D = 0.1 J, W = 0.3 J), above the deviation's strain energy ½ EI κ² L
+    exchanged = 0.7
+    assert deviation_strain_energy(SCENARIO) < exchanged
+    assert leaked.energy_balance_abs == pytest.approx(0.5)
+    assert leaked.energy_balance_error == pytest.approx(0.5 / exchanged)
+    assert leaked.energy_balance_error > leaked.energy_balance_bound
+    assert leaked.warnings and "refine solver.dt" in leaked.warnings[0]
+    assert leaked.summary()["warnings"] == leaked.warnings
+    assert _result(rec).warnings == []  # the balanced run
+
+
+def test_energy_scale_is_the_deviation_strain_energy_when_little_is_exchanged():
+    """½ EI κ² L of the quick tether's arc (plane u, EI_x): a run that exchanges 1e-16 J is
+    not measured against round-off (issue 11: 0.44 on 0.1 s runs)."""
+    rec = Recorder()
+    for t in (0.0, 1.0):
+        _record(rec, t, E0=0.0)
+    tiny = _result(rec)
+    rows = {name: getattr(tiny, name) * 1e-16 for name in HISTORIES}
+    rows["kinetic_energy"] = rows["kinetic_energy"] * 1.5  # a 50 % imbalance of 1e-16 J
+    fields = {
+        k: getattr(tiny, k)
+        for k in ("scenario", "model", "status", "message", "t_reached", "steps", "wall_seconds")
+    }
+    result = RunResult(**fields, **rows)
+    tether, kappa = SCENARIO.tether, SCENARIO.deviation.curvature(SCENARIO.tether.length)
+    assert result.energy_scale == pytest.approx(
+        0.5 * tether.material.EI_x * kappa**2 * tether.length
+    )
+    assert result.energy_balance_abs == pytest.approx(0.1e-16)
+    assert result.energy_balance_error < 1e-12 and result.warnings == []
 
 
 def test_streamed_contactor_survives_without_close(tmp_path):
@@ -137,3 +176,69 @@ def test_a_row_interrupted_mid_record_is_dropped():
     rec._rows["time"].append(2.0)  # the interrupt landed after the first history of row 3
     result = _result(rec)
     assert len(result.time) == 2 and result.states.shape == (2, 4)
+
+
+def _damaged(tmp_path, how: str):
+    """A results.npz spoiled in one of the ways a killed write or a wrong file leaves it."""
+    rec = Recorder()
+    for t in (0.0, 1.0, 2.0):
+        _record(rec, t)
+    path = _result(rec).save(tmp_path) / "results.npz"
+    whole = path.read_bytes()
+    if how == "empty":
+        path.write_bytes(b"")
+    elif how == "truncated":
+        path.write_bytes(whole[: len(whole) // 2])
+    elif how == "garbage":
+        path.write_bytes(b"this is not a results file\n" * 10)
+    elif how == "single array":
+        with open(path, "wb") as fh:
+            np.save(fh, np.arange(3.0))
+    elif how == "missing keys":
+        np.savez(path, metadata=np.array("{}"), time=np.zeros(2))
+    elif how == "metadata":
+        arrays = dict(np.load(tmp_path / "results.npz"))
+        arrays["metadata"] = np.array(json.dumps({"model": "ffrf"}))
+        np.savez(path, **arrays)
+    elif how == "missing":
+        path.unlink()
+    return path
+
+
+@pytest.mark.parametrize(
+    ("how", "says"),
+    [
+        ("empty", "the file is empty"),
+        ("truncated", "truncated or damaged"),
+        ("garbage", "not a results archive"),
+        ("single array", "single NumPy array"),
+        ("missing keys", "entries ['constraint_residual'"),
+        ("metadata", "metadata lacks ['scenario'"),
+        ("missing", "no such file"),
+    ],
+)
+def test_unreadable_results_raise_one_error_naming_the_file(tmp_path, how, says):
+    from settether.results import ResultsError
+
+    path = _damaged(tmp_path, how)
+    with pytest.raises(ResultsError) as caught:
+        load_result(tmp_path)
+    message = str(caught.value)
+    assert message.startswith(f"{path}: ") and says in message
+    assert "allow_pickle" not in message
+    assert isinstance(caught.value, ValueError)
+
+
+def test_a_step_too_coarse_for_the_scenario_is_warned_about():
+    """`--dt 2.5` on quick (issue 11): Ω = 2π/ramp_time = 0.63 rad/s, Ω Δt = 1.57 rad per step,
+    beyond what the bound (Ω Δt)² can vouch for; Δt = 0.05 s is not warned about."""
+    from settether.scenario import with_overrides
+
+    rec = Recorder()
+    for t in (0.0, 1.0, 2.0):
+        _record(rec, t)
+    fine = _result(rec)
+    assert fine.fastest_rate == pytest.approx(2 * np.pi / SCENARIO.spin.ramp_time)
+    assert fine.warnings == []
+    coarse = dataclasses.replace(fine, scenario=with_overrides(SCENARIO, {"solver.dt": 2.5}))
+    assert len(coarse.warnings) == 1 and "1.57 rad per step" in coarse.warnings[0]
