@@ -13,7 +13,7 @@ reference's ``reference.stability.linearise``, which has the same fields). For e
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -119,6 +119,27 @@ class StabilityResult:
     def growth_rate(self) -> np.ndarray:
         """σ of the points, 1/s."""
         return np.array([p.growth_rate for p in self.points])
+
+    @classmethod
+    def from_dict(cls, document: Mapping[str, Any]) -> StabilityResult:
+        """The result of a ``stability.json`` document (:meth:`to_dict`), e.g. to overlay saved
+        sweeps in :func:`settether.stability.figures.stability_chart`."""
+        points = tuple(
+            StabilityPoint(
+                omega=p["omega"], growth_rate=p["growth_rate"], frequency=p["frequency"],
+                modes=np.reshape([[m["growth_rate"], m["frequency"]] for m in p["modes"]], (-1, 2)),
+                tip_offset=p["tip_offset"], newton_iterations=p["newton_iterations"],
+                wall_seconds=p["wall_seconds"],
+            )
+            for p in document["points"]
+        )  # fmt: skip
+        failures = tuple(
+            Failure(omega=f["omega"], message=f["message"]) for f in document["failures"]
+        )
+        return cls(
+            scenario=document["scenario"], model=document["model"], points=points,
+            failures=failures, interrupted=document["interrupted"],
+        )  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """``{"scenario", "model", "points", "failures", "interrupted"}`` (the command line's

@@ -30,6 +30,8 @@ def test_stability_json_interface_and_figures(tmp_path, capsys):
         assert point["growth_rate"] == top["growth_rate"]
         assert point["frequency"] == top["frequency"]
     assert json.loads((out / "stability.json").read_text()) == document
+    again = spectrum.StabilityResult.from_dict(document)
+    assert again.to_dict() == document
     assert (out / "campbell.png").stat().st_size > 0
     assert (out / "stability.png").stat().st_size > 0
 
