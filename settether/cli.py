@@ -372,6 +372,8 @@ def _report_stability_point(found) -> None:
 
 
 def _stability(args: argparse.Namespace) -> int:
+    from settether.stability.spectrum import UNSTABLE_ABOVE
+
     scenario = api.select_model(api.load(args.scenario, args.overrides), args.model)
     if args.out is not None:
         _output_directory(args.out)
@@ -393,7 +395,9 @@ def _stability(args: argparse.Namespace) -> int:
               f"{'tip offset':>10} {'wall':>6}")  # fmt: skip
         print(f"{'rad/s':>10} {'1/s':>12} {'rad/s':>11} {'s':>10} {'m':>10} {'s':>6}")
         for p in result.points:
-            efold = f"{1.0 / p.growth_rate:10.4g}" if p.growth_rate > 0 else f"{'-':>10}"
+            efold = (
+                f"{1.0 / p.growth_rate:10.4g}" if p.growth_rate > UNSTABLE_ABOVE else f"{'-':>10}"
+            )
             print(f"{p.omega:>10.5g} {p.growth_rate:>12.4e} {p.frequency:>11.5g} {efold} "
                   f"{p.tip_offset:>10.4g} {p.wall_seconds:>6.2f}")  # fmt: skip
         for f in result.failures:

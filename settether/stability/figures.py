@@ -18,14 +18,10 @@ from matplotlib.figure import Figure
 
 from settether.analytic import tether_frequencies
 from settether.scenario import Scenario
-from settether.stability.spectrum import StabilityResult
+from settether.stability.spectrum import UNSTABLE_ABOVE, StabilityResult
 
 __all__ = ["campbell_diagram", "critical_speeds", "save_figures", "stability_chart"]
 
-#: growth rates above this count as unstable in the figures' colours, 1/s: well above the
-#: round-off of the eigenvalues (measured ≤ 1e-10 on the undamped tether, whose exact
-#: growth rates vanish outside the asymmetry band)
-UNSTABLE_ABOVE = 1e-8
 #: linear range of the symmetric-log growth-rate axis, 1/s
 _LINEAR_RANGE = 1e-6
 

@@ -20,6 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 
 __all__ = [
+    "UNSTABLE_ABOVE",
     "Failure",
     "Linearisation",
     "StabilityPoint",
@@ -27,6 +28,11 @@ __all__ = [
     "stability_point",
     "sweep",
 ]
+
+#: growth rates above this count as unstable (figures, e-folding times), 1/s: well above the
+#: round-off of the eigenvalues (measured ≤ 1.3e-9 1/s on the undamped tether, n ≤ 15, whose
+#: exact growth rates vanish outside the asymmetry bands)
+UNSTABLE_ABOVE = 1e-8
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -115,8 +115,14 @@ def test_linear_operator_is_the_derivative_of_the_rotating_residual(modal):
             [(residual(**{f"d{name}": h[name] * e}) - residual(**{f"d{name}": -h[name] * e}))
              / (2 * h[name]) for e in eye]
         )  # fmt: skip
-        scale = np.abs(exact).max()
-        assert np.abs(fd - exact).max() < 1e-6 * scale, name
+        # measured 4e-14 (K), 7e-13 (C), 2e-12 (M) of the largest entry
+        tolerance = 1e-9 * np.abs(exact).max()
+        assert np.abs(fd - exact).max() < tolerance, name
+        if name == "q":
+            # the constraint-curvature term λ·Φ_qq (≈ 2e-7 of the largest entry) is resolved
+            curvature = system.constraint_hessian_product(q, 0.0, lam).toarray()
+            assert np.abs(curvature).max() > 100 * tolerance
+            assert np.abs(fd - (exact - curvature)).max() > 100 * tolerance
 
 
 def test_at_rest_the_spectrum_is_the_natural_modes(undamped):
