@@ -3,9 +3,10 @@ equilibrium, perturbed along the most unstable mode.
 
 Independent of the co-rotating layer: the run integrates the inertial, rheonomic equations
 (paper eq. 23) with the drive at constant rate after its ramp; only its initial state comes
-from the equilibrium and the mode. The contactor's distance from its place at the equilibrium,
-seen in the co-rotating frame, grows as e^{σt} while the motion stays small (1e-4 m at the
-start, under 1e-2 m at the end: the nonlinear terms are ≤ 1e-3 of the linear ones).
+from the equilibrium and the mode. The contactor's distance from its place in the unperturbed
+run, seen in the co-rotating frame, grows as e^{σt} (rippled within each period of the mode:
+its whirl is an ellipse) while the motion stays small (1e-5 m at the start, a few mm at the
+end).
 """
 
 from __future__ import annotations
@@ -21,13 +22,39 @@ from settether.integrator import consistent_initial_state, integrate
 from settether.model.config import integrator_options
 from settether.stability import ffrf, rotating
 
-#: displacement of the perturbation at its largest section point, m (well above the ≈ 1e-8 m
-#: by which the run's start-up leaves the unperturbed equilibrium)
-AMPLITUDE = 1e-4
+#: displacement of the perturbation at its largest section point, m (at 1e-3 m, grown to 0.2 m,
+#: the nonlinear run's rate is 0.9 % below σ at 1 rad/s: the whirl begins to saturate)
+AMPLITUDE = 1e-5
+
+
+def _co_rotating_contactor(scenario, system, frame, q_rotating, qd_rotating, duration):
+    """The contactor's path in the co-rotating frame, (k, 3), m, of the run started from the
+    co-rotating state (q̃, q̃̇) once the drive turns at its constant rate (after the ramp)."""
+    start, omega = scenario.spin.ramp_time, scenario.spin.omega_final
+    R, W = frame.rotation(scenario.spin.angle(start)), frame.spin_matrix(omega)
+    q, qd = R @ q_rotating, R @ (qd_rotating + W @ q_rotating)
+    options = integrator_options(scenario, system, q)
+    initial = consistent_initial_state(system, q, qd, t0=start, options=options)
+    path = []
+
+    def observe(k, step_state, report) -> None:
+        back = frame.rotation(-scenario.spin.angle(step_state.t)) @ step_state.q
+        path.append(system.contactor_centre(back))
+
+    steps = int(round(duration / scenario.solver.dt))
+    result = integrate(system, initial, steps, options, observer=observe, record_every=0)
+    assert result.status == "completed", result.failure
+    return np.array(path)
 
 
 def _measured_growth_rate(scenario, omega: float, duration: float) -> tuple[float, float]:
-    """(σ of the linearisation, the growth rate of the run fitted to ln d(t)), 1/s."""
+    """(σ of the linearisation, the growth rate of the run), 1/s.
+
+    The run's contactor is measured from that of the unperturbed run (started on the
+    equilibrium itself): the time-discrete steady spin sits off the exact equilibrium by
+    O((Ω Δt)²) of its deflection (≈ 1e-4 m at 1 rad/s, Δt = 0.02 s), which would otherwise
+    stand in the distance as a constant.
+    """
     scenario = scenario.replace(spin=replace(scenario.spin, omega_final=omega))
     system, state = ffrf.equilibrium(scenario, omega)
     frame = ffrf.spin_frame(system.layout)
@@ -43,37 +70,31 @@ def _measured_growth_rate(scenario, omega: float, duration: float) -> tuple[floa
     shape, rate = N @ V[:n, j].real, N @ V[n:, j].real
     points = system.layout.section_coordinates(shape)[:, :3]  # r_0 … r_n
     scale = AMPLITUDE / np.abs(points).max()
-    start = scenario.spin.ramp_time  # the drive turns at the constant rate Ω from here
-    R, W = frame.rotation(scenario.spin.angle(start)), frame.spin_matrix(omega)
-    q_rotating = state.q + scale * shape
-    q = R @ q_rotating
-    qd = R @ (scale * rate + W @ q_rotating)
-    options = integrator_options(scenario, system, q)
-    initial = consistent_initial_state(system, q, qd, t0=start, options=options)
-    centre = system.contactor_centre(state.q)
-    times, distances = [], []
-
-    def observe(k, step_state, report) -> None:
-        back = frame.rotation(-scenario.spin.angle(step_state.t)) @ step_state.q
-        times.append(step_state.t - start)
-        distances.append(np.linalg.norm(system.contactor_centre(back) - centre))
-
-    steps = int(round(duration / scenario.solver.dt))
-    result = integrate(system, initial, steps, options, observer=observe, record_every=0)
-    assert result.status == "completed", result.failure
-    assert max(distances) < 100 * AMPLITUDE
-    return float(s[j].real), float(np.polyfit(times, np.log(distances), 1)[0])
+    steady = _co_rotating_contactor(
+        scenario, system, frame, state.q, np.zeros_like(state.q), duration
+    )
+    perturbed = _co_rotating_contactor(
+        scenario, system, frame, state.q + scale * shape, scale * rate, duration
+    )
+    d = np.linalg.norm(perturbed - steady, axis=1)
+    assert d.max() < 1000 * AMPLITUDE
+    # one period P = 2π/ω_f of the mode later, its whirl is back in phase: d(t + P)/d(t) = e^{σP}
+    # whatever the whirl's shape (an ellipse ripples ln d within the period)
+    k = int(round(2.0 * np.pi / abs(s[j].imag) / scenario.solver.dt))
+    assert d.size > k
+    return float(s[j].real), float(np.mean(np.log(d[k:] / d[:-k])) / (k * scenario.solver.dt))
 
 
 def test_growth_rate_of_a_run_at_1_rad_s_kelvin_voigt():
-    """σ = 0.209 1/s (n = 3): two e-foldings in 10 s."""
+    """σ = 0.209 1/s (n = 3), co-rotating frequency 0.286 rad/s: 25 s is one period of the
+    mode and 5 e-foldings."""
     scenario = api.load(
         "quick", ["ffrf.substructures=3", "damping.law='kelvin-voigt'", "solver.dt=0.02"]
     )
-    sigma, measured = _measured_growth_rate(scenario, 1.0, 10.0)
+    sigma, measured = _measured_growth_rate(scenario, 1.0, 25.0)
     assert sigma > 0.1
-    # measured 1.00002 (the whirl's ellipse ripples ln d by a little)
-    assert measured == pytest.approx(sigma, rel=0.01)
+    # measured 0.99997 σ; the time step's error is O((ω_f Δt)²) ≈ 3e-5
+    assert measured == pytest.approx(sigma, rel=1e-3)
 
 
 @pytest.mark.slow
@@ -82,4 +103,4 @@ def test_growth_rate_of_a_run_at_0_1_rad_s_kelvin_voigt():
     scenario = api.load("quick", ["ffrf.substructures=3", "damping.law='kelvin-voigt'"])
     sigma, measured = _measured_growth_rate(scenario, 0.1, 500.0)
     assert sigma > 1e-3
-    assert measured == pytest.approx(sigma, rel=0.01)
+    assert measured == pytest.approx(sigma, rel=1e-3)
