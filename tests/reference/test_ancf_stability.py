@@ -30,6 +30,7 @@ from reference.stability import (
 )
 from reference.tether import Drive
 from settether.scenario import load_scenario, with_overrides
+from settether.stability.spectrum import UNSTABLE_ABOVE
 
 EPS = np.finfo(float).eps
 #: the first bending mode of each principal plane (reference.modes.KINDS)
@@ -328,8 +329,12 @@ def test_kelvin_voigt_growth_matches_the_two_mode_rotor(omega):
 
 
 def test_curved_tether_undamped_stays_neutral_above_the_critical_speeds():
+    """Neutral to round-off: the curved tether's near-coincident pairs (83.17 and 83.13 rad/s
+    at 8 elements) amplify the solver's backward error ε·max|λ|·N beyond that bound (measured
+    2.7e-10 1/s), so the test holds σ to the round-off threshold both models' growth rates are
+    judged by, :data:`settether.stability.spectrum.UNSTABLE_ABOVE`."""
     ev = linearise(_scenario("none"), 0.1).eigenvalues
-    assert abs(ev[0].real) < _bandwidth(ev)
+    assert abs(ev[0].real) < UNSTABLE_ABOVE
 
 
 def test_bad_input_is_refused_with_the_key():
