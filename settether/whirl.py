@@ -166,10 +166,11 @@ def whirl_of(result: RunResult | str | Path, window: tuple[float, float] | None 
         growth, used, why = _growth(t, np.abs(z), t1, revolution, count)
         if why:
             reasons.append(why)
-    dominant = abs(_lines(t[in_window], z[in_window])[2])
     span = FIT_REVOLUTIONS * revolution
-    if dominant > 0.0:
-        span = max(span, FIT_PERIODS * 2.0 * math.pi / dominant)
+    if np.count_nonzero(in_window) >= MIN_SAMPLES:
+        dominant = abs(_lines(t[in_window], z[in_window])[2])
+        if dominant > 0.0:
+            span = max(span, FIT_PERIODS * 2.0 * math.pi / dominant)
     inside = (t >= max(t0, t1 - span)) & (t <= t1)
     parts = None
     if np.count_nonzero(inside) < MIN_SAMPLES:

@@ -93,6 +93,9 @@ def test_not_meaningful_is_none_with_a_reason():
     assert "no spin" in still.reason
     coarse = whirl_of(_synthetic(path, np.arange(0.0, 2000.0, 10.0)))
     assert coarse.growth_rate is None and "samples per revolution" in coarse.reason
+    for samples in (2, 3):  # a run stopped at once still has a summary
+        stub = whirl_of(_synthetic(path, np.arange(float(samples))))
+        assert stub.growth_rate is None and stub.forward_amplitude is None and stub.reason
     with pytest.raises(ValueError, match="window"):
         whirl_of(_synthetic(path, t), window=(50.0, 300.0))
 
