@@ -1,96 +1,293 @@
-"""Speed benchmark of the substructure model: cost per step against n, in one run.
+"""Speed benchmark of both models, against the code of an earlier commit measured in the same run.
 
-Measures, in one process and one sitting (so that the machine's load affects every number
-alike), the wall time per time step of ``settether run`` for several substructure counts on
-the same physical case, and reports the ratios that the targets are about:
+For the substructure model (FFRF, n = 3 … 60 substructures) and the ANCF reference (8, 16, 32
+elements) on the paper's supercritical case (set30-super-n6: L = 30 m spun up to 0.1 rad/s,
+Δt = 0.05 s; the ANCF reference undamped, as it has no modal damping law) it prints
 
-- cost per step ∝ n: the ratio (cost(n)/cost(n₀)) / (n/n₀) should stay near 1;
-- the n = 6 case over 1500 s simulated within a minute: the projected wall time of
-  set30-super-n6 from its measured cost per step.
+- µs per step of this code and of the code at ``--baseline`` (default faf3c2b), and their
+  ratio. The baseline is checked out as a git worktree in a temporary folder and run in a
+  subprocess with that folder first on its import path; both sides go through the public API
+  only (:func:`settether.api.run`), so any commit can be compared. The two sides alternate
+  ``--repeat`` times in one sitting, so the machine's load affects both alike; the best of
+  the repeats is reported with the spread (max/min − 1) of this code's times;
+- the floor of the FFRF step: the compiled Newton residual and tangent kernels and one band
+  solve, each timed in isolation, and the ratio step cost / floor;
+- Newton iterations, factorisations and projection solves per step;
+- with ``--paper``: the wall time of ``settether run set30-super-n6`` (1500 s, plots off,
+  results written) on both sides, and of a 20,000 s run of the same case on this code
+  (``--long``), the baseline's projected from its cost per step.
 
-Kernels are compiled (or loaded) before timing. Usage::
+A step's cost is (wall(N steps) − wall(1 step)) / (N − 1) of two runs through
+:func:`settether.api.run`, so the set-up (kernels loaded, initial state) does not count; the
+kernels are compiled (or loaded) by a warm-up run before any clock starts. Usage::
 
-    python benchmarks/speed.py [--steps 300] [--n 3 6 12] [--json]
+    python benchmarks/speed.py [--ffrf 3 6 12 15 30 60] [--ancf 8 16 32] [--steps 200]
+                               [--baseline faf3c2b] [--repeat 2] [--paper] [--long] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-from settether.model.run import run as run_ffrf
-from settether.scenario import load_scenario, with_overrides
+#: the repository this script belongs to
+ROOT = Path(__file__).resolve().parent.parent
+#: the case every row is a variant of
+CASE = "set30-super-n6"
 
 
-def time_per_step(n: int, steps: int, dt: float) -> dict[str, float]:
-    """Wall seconds per step of set30-super-n<n>-like runs over ``steps`` steps (warm)."""
-    scenario = with_overrides(
-        load_scenario("set30-super-n6"),
-        [
-            f"ffrf.substructures={n}",
-            f"solver.dt={dt}",
-            f"solver.t_end={steps * dt}",
-            "output.every=10",
-        ],
-    )
-    from settether.model.config import load_model_kernels
+def _scenario(model: str, size: int, overrides: list[str]):
+    from settether import api
 
-    kernels = load_model_kernels(scenario)  # compile or load before the clock starts
+    if model == "ffrf":
+        return api.load(CASE, [f"ffrf.substructures={size}", *overrides])
+    return api.load(CASE, ["model=ancf", f"ancf.elements={size}", "damping.law=none", *overrides])
+
+
+def _timed_run(scenario, out: str | None = None) -> tuple[float, object]:
+    from settether import api
+
     start = time.perf_counter()
-    result = run_ffrf(scenario, kernels=kernels)
+    result = api.run(scenario, out=out, plots=False)
     wall = time.perf_counter() - start
     if result.status != "completed":
-        raise RuntimeError(f"n = {n}: {result.status}: {result.message}")
+        raise RuntimeError(f"{scenario.name}: {result.status}: {result.message}")
+    return wall, result
+
+
+def _per_step(model: str, size: int, steps: int) -> dict[str, float]:
+    """Cost per step of ``model`` at ``size`` (substructures or elements), warm."""
+    dt = _scenario(model, size, []).solver.dt
+    one = _scenario(model, size, [f"solver.t_end={dt}", "output.every=10"])
+    many = _scenario(model, size, [f"solver.t_end={steps * dt}", "output.every=10"])
+    _timed_run(one)  # compile or load the kernels
+    setup, _ = _timed_run(one)
+    wall, result = _timed_run(many)
     stats = result.statistics
-    return {
-        "n": n,
+    row = {
+        "model": model,
+        "size": size,
         "steps": result.steps,
-        "seconds_per_step": wall / result.steps,
-        "iterations_per_step": float(stats.get("iterations_per_step", float("nan"))),
-        "factorisations_per_1000_steps": float(
-            stats.get("factorisations_per_1000_steps", float("nan"))
-        ),
+        "us_per_step": 1e6 * (wall - setup) / (result.steps - 1),
     }
+    for name in ("iterations_per_step", "factorisations", "projection_iterations"):
+        if name in stats:
+            row[name] = float(stats[name]) / (1.0 if name == "iterations_per_step" else steps)
+    if model == "ffrf":
+        row.update(_floor(many))
+    return row
+
+
+def _floor(scenario) -> dict[str, float]:
+    """The FFRF step's floor: the fused residual and tangent kernels and one band solve, µs
+    each (only where the code has the fused path)."""
+    import numpy as np
+
+    from settether.integrator import Tangent, consistent_initial_state
+    from settether.model.config import integrator_options
+    from settether.model.run import build_system
+
+    system, q0 = build_system(scenario)
+    if not hasattr(system, "newton_terms"):
+        return {}
+    options = integrator_options(scenario, system, q0)
+    state = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+    q, qd, qdd, lam, t = state.q, state.qd, state.qdd, state.lam, state.t
+    tangent = Tangent()
+    tangent.factorise(
+        system, q=q, qd=qd, qdd=qdd, t=t, lam=lam, M=None,
+        Phi_q=system.constraint_jacobian(q, t), dt=options.dt, alpha=options.alpha,
+    )  # fmt: skip
+    k = system.kernels
+    x, y = system.layout.local_x, system.layout.local_y
+    newton = k.numeric("newton").into
+    jacobian = k.numeric("tangent").into
+    drag, a_ref, per = system.drag(t), system.a_ref, system._per_substructure(lam)
+    rhs = np.ones_like(q)
+    timings = {
+        "floor_residual_us": lambda: newton(x(q), x(qd), x(qdd), a_ref, drag, y(q)),
+        "floor_tangent_us": lambda: jacobian(x(q), x(qd), x(qdd), a_ref, drag, y(q), per),
+        "floor_solve_us": lambda: tangent.solve(rhs),
+    }
+    row = {name: _best_of(call) for name, call in timings.items()}
+    row["floor_us"] = sum(row.values())
+    return row
+
+
+def _best_of(call, repeats: int = 5, calls: int = 200) -> float:
+    """The best of ``repeats`` mean times of ``calls`` calls, µs."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            call()
+        best = min(best, (time.perf_counter() - start) / calls)
+    return 1e6 * best
+
+
+def _paper(long: bool) -> dict[str, float]:
+    """Wall seconds of the paper's n = 6 case (1500 s) and, with ``long``, of 20,000 s."""
+    from settether import api
+
+    rows = {}
+    cases = {"paper_1500s_seconds": []}
+    if long:
+        cases["long_20000s_seconds"] = ["solver.t_end=20000"]
+    for name, overrides in cases.items():
+        with tempfile.TemporaryDirectory() as out:
+            wall, _ = _timed_run(api.load(CASE, overrides), out=out)
+        rows[name] = wall
+    return rows
+
+
+def worker(document: dict) -> dict:
+    """Run the cases of ``document`` in this process (whichever settether it imports)."""
+    import settether
+
+    rows = [_per_step(model, size, document["steps"]) for model, size in document["cases"]]
+    report = {"settether": str(Path(settether.__file__).parent), "rows": rows}
+    if document.get("paper"):
+        report.update(_paper(document.get("long", False)))
+    return report
+
+
+def _run_side(path: Path, document: dict) -> dict:
+    """:func:`worker` in a subprocess importing settether from ``path``."""
+    env = {**os.environ, "PYTHONPATH": str(path), "OPENBLAS_NUM_THREADS": "1"}
+    command = [sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(document)]
+    done = subprocess.run(command, cwd=path, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"benchmark worker in {path} failed:\n{done.stderr}")
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    if Path(report["settether"]).resolve() != (path / "settether").resolve():
+        raise RuntimeError(f"the worker for {path} imported {report['settether']}")
+    return report
+
+
+def _baseline_tree(commit: str, folder: Path) -> Path:
+    tree = folder / f"settether-{commit}"
+    subprocess.run(
+        ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), commit],
+        check=True,
+        capture_output=True,
+    )
+    return tree
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=300, help="steps timed per case")
-    parser.add_argument("--n", type=int, nargs="+", default=[3, 6, 12], help="substructures")
-    parser.add_argument(
-        "--dt",
-        type=float,
-        default=None,
-        help="time step (s); the scenario's if omitted",
-    )
+    parser.add_argument("--ffrf", type=int, nargs="*", default=[3, 6, 12, 15, 30, 60])
+    parser.add_argument("--ancf", type=int, nargs="*", default=[8, 16, 32])
+    parser.add_argument("--steps", type=int, default=200, help="steps timed per case")
+    parser.add_argument("--baseline", default="faf3c2b", help="commit compared with ('': none)")
+    parser.add_argument("--repeat", type=int, default=2, help="alternations of both sides")
+    parser.add_argument("--paper", action="store_true", help="time the paper's 1500 s case")
+    parser.add_argument("--long", action="store_true", help="and a 20,000 s run (this code)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    dt = args.dt if args.dt is not None else load_scenario("set30-super-n6").solver.dt
-    rows = [time_per_step(n, args.steps, dt) for n in args.n]
-    base = rows[0]
-    for row in rows:
-        row["linearity"] = (row["seconds_per_step"] / base["seconds_per_step"]) / (
-            row["n"] / base["n"]
-        )
-    full = load_scenario("set30-super-n6")
-    six = next((r for r in rows if r["n"] == 6), None)
-    projected = (
-        six["seconds_per_step"] * full.solver.t_end / dt if six is not None else float("nan")
-    )
-    report = {"dt": dt, "rows": rows, "projected_set30_super_n6_seconds": projected}
+    if args.worker is not None:
+        print(json.dumps(worker(json.loads(args.worker))))
+        return 0
+    if args.steps < 2 or args.repeat < 1:
+        parser.error("--steps must be at least 2 and --repeat at least 1")
+    cases = [("ffrf", n) for n in args.ffrf] + [("ancf", e) for e in args.ancf]
+    document = {"cases": cases, "steps": args.steps, "paper": args.paper, "long": args.long}
+    baseline_document = {**document, "long": False}
+    ours, theirs = [], []
+    with tempfile.TemporaryDirectory(prefix="settether-bench-") as folder:
+        tree = _baseline_tree(args.baseline, Path(folder)) if args.baseline else None
+        try:
+            for _ in range(args.repeat):
+                ours.append(_run_side(ROOT, document))
+                if tree is not None:
+                    theirs.append(_run_side(tree, baseline_document))
+        finally:
+            if tree is not None:
+                subprocess.run(
+                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
+                    capture_output=True,
+                )
+    report = _summarise(args, ours, theirs)
     if args.json:
         print(json.dumps(report, indent=2))
-        return 0
-    print(f"dt = {dt} s, {args.steps} steps per case (warm kernels)")
-    print(f"{'n':>4} {'ms/step':>9} {'Newton it/step':>15} {'fact/1000':>10} {'linearity':>10}")
-    for r in rows:
-        print(
-            f"{r['n']:>4} {1e3 * r['seconds_per_step']:>9.2f} {r['iterations_per_step']:>15.2f}"
-            f" {r['factorisations_per_1000_steps']:>10.0f} {r['linearity']:>10.2f}"
-        )
-    print(f"projected set30-super-n6 (1500 s): {projected:.0f} s wall (target 60 s)")
+    else:
+        _print(report)
     return 0
+
+
+def _summarise(args, ours: list[dict], theirs: list[dict]) -> dict:
+    def best(reports: list[dict], i: int, key: str) -> float:
+        values = [r["rows"][i][key] for r in reports if key in r["rows"][i]]
+        return min(values) if values else float("nan")
+
+    rows = []
+    for i, row in enumerate(ours[0]["rows"]):
+        times = [r["rows"][i]["us_per_step"] for r in ours]
+        merged = {**row, "us_per_step": min(times), "spread": max(times) / min(times) - 1.0}
+        for key in ("floor_us", "floor_residual_us", "floor_tangent_us", "floor_solve_us"):
+            if key in row:
+                merged[key] = best(ours, i, key)
+        if theirs:
+            merged["baseline_us_per_step"] = best(theirs, i, "us_per_step")
+            merged["speedup"] = merged["baseline_us_per_step"] / merged["us_per_step"]
+        if "floor_us" in merged:
+            merged["over_floor"] = merged["us_per_step"] / merged["floor_us"]
+        rows.append(merged)
+    report = {"baseline": args.baseline, "steps": args.steps, "repeat": args.repeat, "rows": rows}
+    for key in ("paper_1500s_seconds", "long_20000s_seconds"):
+        if key in ours[0]:
+            report[key] = min(r[key] for r in ours)
+            if theirs and key in theirs[0]:
+                report[f"baseline_{key}"] = min(r[key] for r in theirs)
+    six = next((r for r in rows if r["model"] == "ffrf" and r["size"] == 6), None)
+    if args.long and six is not None and "baseline_us_per_step" in six:
+        report["baseline_long_20000s_projected_seconds"] = six["baseline_us_per_step"] * 4e-1
+    return report
+
+
+def _print(report: dict) -> None:
+    print(
+        f"{CASE}, dt = 0.05 s, {report['steps']} steps per case, best of {report['repeat']}; "
+        f"baseline {report['baseline'] or '(none)'}"
+    )
+    header = (
+        f"{'model':>5} {'n':>4} {'us/step':>9} {'spread':>7} {'baseline':>9} {'speedup':>8}"
+        f" {'floor':>7} {'/floor':>7} {'Newton':>7} {'fact':>6} {'proj':>6}"
+    )
+    print(header)
+    for r in report["rows"]:
+        print(
+            f"{r['model']:>5} {r['size']:>4} {r['us_per_step']:>9.0f} {r['spread']:>7.0%}"
+            f" {r.get('baseline_us_per_step', float('nan')):>9.0f}"
+            f" {r.get('speedup', float('nan')):>8.2f} {r.get('floor_us', float('nan')):>7.0f}"
+            f" {r.get('over_floor', float('nan')):>7.2f}"
+            f" {r.get('iterations_per_step', float('nan')):>7.2f}"
+            f" {r.get('factorisations', float('nan')):>6.2f}"
+            f" {r.get('projection_iterations', float('nan')):>6.2f}"
+        )
+    ffrf = [r for r in report["rows"] if r["model"] == "ffrf"]
+    if len(ffrf) > 1:
+        a = next((r for r in ffrf if r["size"] == 6), ffrf[0])
+        b = ffrf[-1]
+        growth = (b["us_per_step"] / a["us_per_step"]) / (b["size"] / a["size"])
+        print(f"cost growth n = {a['size']} → {b['size']} over n: {growth:.2f} (target ≤ 1)")
+    for key, label in (
+        ("paper_1500s_seconds", "settether run set30-super-n6 (1500 s, plots off)"),
+        ("long_20000s_seconds", "set30-super-n6 over 20,000 s"),
+    ):
+        if key in report:
+            base = report.get(f"baseline_{key}")
+            if base is None and key == "long_20000s_seconds":
+                base = report.get("baseline_long_20000s_projected_seconds")
+            tail = f" (baseline {base:.1f} s)" if base is not None else ""
+            print(f"{label}: {report[key]:.1f} s wall{tail}")
 
 
 if __name__ == "__main__":

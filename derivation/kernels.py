@@ -55,6 +55,8 @@ KERNEL_NAMES = (
     "kinetic_energy",
     "strain_energy",
     "centreline",
+    "newton",
+    "tangent",
 )
 
 DampingLaw = Literal["modal", "kelvin-voigt", "none"]
@@ -185,6 +187,8 @@ class Kernels:
     kinetic_energy: ca.Function
     strain_energy: ca.Function
     centreline: ca.Function
+    newton: ca.Function
+    tangent: ca.Function
     #: cache key ("" for the uncompiled fallback)
     key: str
     #: True for compiled C, False for the SX fallback
@@ -365,6 +369,7 @@ def build_functions(data: KernelData) -> list[ca.Function]:
     y = ca.SX.sym("y", b + SECTION_SIZE)
     yd = ca.SX.sym("yd", b + SECTION_SIZE)
     lam = ca.SX.sym("lam", SECTION_SIZE)
+    xdd = ca.SX.sym("xdd", b)
 
     M = mass_matrix(x, data)
     T = kinetic_energy(x, xd, data)
@@ -378,6 +383,11 @@ def build_functions(data: KernelData) -> list[ca.Function]:
     gamma = ca.jtimes(ca.mtimes(phi_y, yd), y, yd)
     H = ca.hessian(ca.dot(lam, phi), y)[0]
     Ma = ca.mtimes(M, a_in)
+    Q = Qv + Qe + Qd + Qf
+    M_xdd = mass_times(x, xdd, data)
+    # the fused kernels of the integrator's fast path: one call per Newton iteration and one
+    # per tangent (the same expressions as the separate kernels, each Jacobian summed here)
+    step_inputs = {"x": x, "xd": xd, "xdd": xdd, "a0": a0, "f": f, "y": y}
 
     def kernel(name, inputs, outputs):
         names_in = list(inputs)
@@ -405,6 +415,18 @@ def build_functions(data: KernelData) -> list[ca.Function]:
         kernel("kinetic_energy", {"x": x, "xd": xd}, {"T": T}),
         kernel("strain_energy", {"x": x, "a0": a0}, {"U": U}),
         kernel("centreline", {"x": x}, {"r": centreline_points(x, data)}),
+        kernel("newton", step_inputs, {"r": M_xdd - Q, "phi": phi, "phi_y": phi_y}),
+        kernel(
+            "tangent",
+            {**step_inputs, "lam": lam},
+            {
+                "M": M,
+                "dQ_dx": ca.jacobian(Q, x),
+                "dQ_dxd": ca.jacobian(Q, xd),
+                "dMa_dx": ca.jacobian(M_xdd, x),
+                "H": H,
+            },
+        ),
     ]
 
 
@@ -461,6 +483,21 @@ def mass_matrix(x: ca.SX, data: KernelData) -> ca.SX:
         rotary = data.length * ca.mtimes(h, h.T) + ca.mtimes(h, tau.T)
         M = M + data.rho_J * (rotary + ca.mtimes(tau, h.T) + gram)
     return ca.triu(M) + ca.triu(M, False).T
+
+
+def mass_times(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
+    """M(x) a, (b,), without forming M: Bᵀ (M_FEM (B a)) (eq. 18) plus the rotary-inertia
+    part ρJ (l h (h·a) + h (τ·a) + τ (h·a) + G a) of :func:`mass_matrix`: the same product in
+    about a quarter of the operations."""
+    B = nodal_velocity_matrix(x, data)
+    Ma = ca.mtimes(B.T, ca.mtimes(_sparse(np.kron(data.fe_mass, np.eye(3))), ca.mtimes(B, a)))
+    if data.rho_J != 0.0:
+        h = _spin_rate_gradient(x)
+        tau = ca.vertcat(ca.DM.zeros(SECTION_SIZE), ca.DM(data.twist_integral))
+        gram = ca.diagcat(ca.DM.zeros(SECTION_SIZE, SECTION_SIZE), ca.DM(data.twist_gram))
+        h_a, tau_a = ca.dot(h, a), ca.dot(tau, a)
+        Ma = Ma + data.rho_J * (data.length * h * h_a + h * tau_a + tau * h_a + ca.mtimes(gram, a))
+    return Ma
 
 
 def kinetic_energy(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:

@@ -18,13 +18,14 @@ from settether.integrator.results import (
     StepReport,
     StepState,
 )
-from settether.integrator.system import ConstrainedSystem
+from settether.integrator.system import ConstrainedSystem, FusedTerms
 from settether.integrator.tangent import Tangent
 
 __all__ = [
     "Ali3pOptions",
     "ConstrainedSystem",
     "ConvergenceError",
+    "FusedTerms",
     "IntegrationResult",
     "Observer",
     "RunStatistics",

@@ -174,7 +174,8 @@ def step(
     dq_norm = phi_norm = r_norm_back = np.inf
     fresh = False  # factorised at an iterate of this step
     slow = False  # the last correction shrank too little
-    back = None  # the last iterate whose correction was solved: (q, q̇, q̈, λ*, M, Φ_q, r, |r|)
+    back = None  # the last iterate whose correction was solved: (q, q̇, q̈, λ*, r, |r|)
+    terms = tangent.terms_of(system)
 
     def failure(reason: str) -> ConvergenceError:
         return ConvergenceError(
@@ -191,8 +192,7 @@ def step(
         while True:
             qd = c1 * q + qd_hat
             qdd = c2 * q + qdd_hat
-            Phi = system.constraints(q, t1)
-            Phi_q = system.constraint_jacobian(q, t1)
+            f, Phi, Phi_q, Phi_qT = terms.residual(q, qd, qdd, t1)
             phi_norm = max_abs(Phi)
             if iterations:
                 lam = lam + alpha * Phi
@@ -202,24 +202,22 @@ def step(
                 raise failure("Newton did not converge")
             if slow:
                 tangent.invalidate()
-            M = system.mass(q)
-            r = h * (M @ qdd + Phi_q.T @ (lam + alpha * Phi) - system.forces(q, qd, t1))
+            r = h * (f + Phi_qT @ (lam + alpha * Phi))
             r_norm = max_abs(r)
             if not np.isfinite(r_norm):
                 raise failure("non-finite Newton residual")
             if not fresh and r_norm > r_norm_back:
                 # a factorisation from an earlier step made things worse: back to the last
-                # iterate and a fresh tangent there
-                q, qd, qdd, lam, M, Phi_q, r, r_norm = back
+                # iterate (its Φ_q evaluated again) and a fresh tangent there
+                q, qd, qdd, lam, r, r_norm = back
+                Phi_q = terms.residual(q, qd, qdd, t1)[2]
                 dq_norm, slow = np.inf, False
                 tangent.invalidate()
-            back = (q, qd, qdd, lam, M, Phi_q, r, r_norm)
+            back = (q, qd, qdd, lam, r, r_norm)
             r_norm_back = r_norm
             if tangent.solve is None:
-                tangent.factorise(
-                    system, q=q, qd=qd, qdd=qdd, t=t1, lam=lam, M=M, Phi_q=Phi_q,
-                    dt=dt, alpha=alpha,
-                )  # fmt: skip
+                matrices = terms.tangent(q, qd, qdd, t1, lam)
+                tangent.factorise_terms(matrices, Phi_q, dt=dt, alpha=alpha)
                 fresh = True
             dq = tangent.solve(r)
             q = q - dq
@@ -237,7 +235,6 @@ def step(
             tangent.reject_reuse()
         W = tangent.weight
         abar = h * alpha
-        Phi_qT = Phi_q.T
         qd, tangent.sigma_v, n_velocity, velocity_residual, ok = augmented_projection(
             tangent.solve, W, Phi_q, W @ qd, qd, system.constraint_time_derivative(q, t1),
             abar, options.velocity_tol, options.max_projection_iterations, tangent.sigma_v,

@@ -73,3 +73,28 @@ class ConstrainedSystem(Protocol):
         """∂(Φ_qᵀ λ)/∂q = Σ_k λ_k ∂²Φ_k/∂q² for fixed λ, (n_q, n_q): the constraint-curvature
         term of the tangent (MODEL.md §5)."""
         ...
+
+
+@runtime_checkable
+class FusedTerms(Protocol):
+    """An optional fast path of a :class:`ConstrainedSystem`: what one Newton iteration and one
+    tangent need, each in one evaluation.
+
+    A system that has these methods is integrated through them (:mod:`~.terms`); its
+    ``constraint_jacobian``, ``mass``, ``force_jacobians``, ``mass_product_jacobian`` and
+    ``constraint_hessian_product`` must then return CSR matrices of one fixed sparsity pattern
+    each, whose stored values (``data``, in storage order) these methods return.
+    """
+
+    def newton_terms(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M(q) q̈ − Q(q, q̇, t) (n_q,), Φ(q, t) (n_c,), the values of Φ_q(q, t))."""
+        ...
+
+    def tangent_terms(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: float, lam: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        """The values of ``"M"`` = M(q), ``"dQ_dq"``, ``"dQ_dqd"`` = ∂Q/∂q, ∂Q/∂q̇ at
+        (q, q̇, t), ``"dMa_dq"`` = ∂(M q̈)/∂q and ``"H"`` = Σ_k λ_k ∂²Φ_k/∂q²."""
+        ...

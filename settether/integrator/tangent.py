@@ -9,6 +9,7 @@ import scipy.sparse as sp
 
 from settether.integrator.linalg import BandedLU, factorise
 from settether.integrator.system import ConstrainedSystem
+from settether.integrator.terms import StepTerms, csr
 
 __all__ = ["Tangent", "TangentPattern"]
 
@@ -18,9 +19,9 @@ def is_present(matrix: sp.spmatrix, n: int) -> bool:
     return matrix.shape == (n, n) and matrix.nnz > 0
 
 
-def _csr(matrix: sp.spmatrix) -> sp.csr_matrix:
-    """``matrix`` in CSR format (itself when it is already)."""
-    return matrix if matrix.format == "csr" else matrix.tocsr()
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two index arrays are equal (at once when they are the same array)."""
+    return a is b or np.array_equal(a, b)
 
 
 def _keys(matrix: sp.csr_matrix) -> np.ndarray:
@@ -93,8 +94,8 @@ class TangentPattern:
         if current.keys() != self._signatures.keys():
             return False
         return all(
-            np.array_equal(matrix.indptr, self._signatures[name][0])
-            and np.array_equal(matrix.indices, self._signatures[name][1])
+            _same(matrix.indptr, self._signatures[name][0])
+            and _same(matrix.indices, self._signatures[name][1])
             for name, matrix in current.items()
         )
 
@@ -154,6 +155,7 @@ class Tangent:
         "sigma_v",
         "sigma_a",
         "_pattern",
+        "_terms",
     )
 
     #: longest run of steps that start with a fresh factorisation after reuse failed
@@ -176,6 +178,14 @@ class Tangent:
         self.sigma_a: np.ndarray | None = None
         #: the tangent's sparsity pattern, kept while the system's matrices keep theirs
         self._pattern: TangentPattern | None = None
+        #: the terms of the system this tangent was last used with
+        self._terms: StepTerms | None = None
+
+    def terms_of(self, system: ConstrainedSystem) -> StepTerms:
+        """The :class:`~.terms.StepTerms` of ``system`` (kept while the system is the same)."""
+        if self._terms is None or self._terms.system is not system:
+            self._terms = StepTerms(system)
+        return self._terms
 
     def reject_reuse(self) -> None:
         """A factorisation kept from an earlier step failed: start the next steps (1, 2, 4, …
@@ -212,21 +222,35 @@ class Tangent:
         dt: float,
         alpha: float | np.ndarray,
     ) -> None:
-        """Assemble and factorise f_q (:mod:`~.ali3p`) at (q, q̇, q̈, t) with multipliers λ*."""
-        n = q.size
+        """Assemble and factorise f_q (:mod:`~.ali3p`) at (q, q̇, q̈, t) with multipliers λ*.
+
+        ``M`` (the mass matrix at q) is accepted for the callers' convenience; the tangent's
+        terms are evaluated here (:meth:`terms_of`).
+        """
+        terms = self.terms_of(system).tangent(q, qd, qdd, t, lam)
+        self.factorise_terms(terms, Phi_q, dt=dt, alpha=alpha)
+
+    def factorise_terms(
+        self,
+        terms: dict[str, sp.spmatrix],
+        Phi_q: sp.spmatrix,
+        *,
+        dt: float,
+        alpha: float | np.ndarray,
+    ) -> None:
+        """Assemble and factorise f_q from its matrices (:meth:`~.terms.StepTerms.tangent`)
+        and Φ_q at one state."""
+        n = Phi_q.shape[1]
         h = 0.25 * dt * dt
-        dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
-        weight = {"M": (1.0, M), "dQ_dqd": (-0.5 * dt, dQ_dqd), "dQ_dq": (-h, dQ_dq)}
+        weight = {"M": 1.0, "dQ_dqd": -0.5 * dt, "dQ_dq": -h}
+        weight = {name: (c, csr(terms[name])) for name, c in weight.items()}
         extra = {
-            "dMa_dq": (h, system.mass_product_jacobian(q, qdd)),
-            "H": (h, system.constraint_hessian_product(q, t, lam)),
+            name: (h, csr(terms[name])) for name in ("dMa_dq", "H") if is_present(terms[name], n)
         }
-        weight = {name: (c, _csr(m)) for name, (c, m) in weight.items()}
-        extra = {name: (c, _csr(m)) for name, (c, m) in extra.items() if is_present(m, n)}
-        terms = {name: m for name, (_, m) in (weight | extra).items()}
-        Phi_q = _csr(Phi_q)
-        if self._pattern is None or not self._pattern.matches(terms, Phi_q):
-            self._pattern = TangentPattern(terms, Phi_q)
+        matrices = {name: m for name, (_, m) in (weight | extra).items()}
+        Phi_q = csr(Phi_q)
+        if self._pattern is None or not self._pattern.matches(matrices, Phi_q):
+            self._pattern = TangentPattern(matrices, Phi_q)
             self.weight = None
         pattern = self._pattern
         W = pattern.values(weight)

@@ -155,6 +155,7 @@ class BlockPattern:
     _inverse: np.ndarray = field(init=False, repr=False)
     _indices: np.ndarray = field(init=False, repr=False)
     _indptr: np.ndarray = field(init=False, repr=False)
+    _order: np.ndarray | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         linear = self.rows.astype(np.int64) * self.size[1] + self.cols
@@ -165,6 +166,9 @@ class BlockPattern:
         object.__setattr__(self, "_inverse", inverse.ravel())
         object.__setattr__(self, "_indices", (unique % self.size[1]).astype(np.int32))
         object.__setattr__(self, "_indptr", indptr.astype(np.int32))
+        # without repeated entries the values are a permutation of the data (no sums)
+        order = np.argsort(inverse.ravel()) if unique.size == linear.size else None
+        object.__setattr__(self, "_order", order)
 
     @classmethod
     def of_blocks(
@@ -188,8 +192,14 @@ class BlockPattern:
         """Number of structurally nonzero entries of the assembled matrix."""
         return int(self._unique.size)
 
+    def values(self, data: np.ndarray) -> np.ndarray:
+        """The stored values of :meth:`assemble`'s CSR matrix (its ``data``, in storage
+        order) for the values ``data`` in the order of rows/cols, duplicates summed."""
+        if self._order is not None:
+            return np.ravel(data)[self._order]
+        return np.bincount(self._inverse, weights=np.ravel(data), minlength=self.nnz)
+
     def assemble(self, data: np.ndarray) -> sp.csr_matrix:
         """The CSR matrix with the values ``data`` (same order as rows/cols), duplicates
         summed."""
-        values = np.bincount(self._inverse, weights=np.ravel(data), minlength=self.nnz)
-        return sp.csr_matrix((values, self._indices, self._indptr), shape=self.size)
+        return sp.csr_matrix((self.values(data), self._indices, self._indptr), shape=self.size)

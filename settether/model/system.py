@@ -11,6 +11,8 @@ Global equations (MODEL.md §5, paper eq. 23): M(q) q̈ + Φ_qᵀ λ = Q(q, q̇,
 
 Every callback evaluates the mapped kernels once on all substructures and scatters the stacked
 outputs with index arrays fixed at construction (:class:`~settether.model.layout.BlockPattern`).
+The integrator's fast path (:class:`~settether.integrator.system.FusedTerms`) takes a Newton
+iteration's terms and a tangent's each from one fused kernel call (``newton``, ``tangent``).
 """
 
 from __future__ import annotations
@@ -157,6 +159,44 @@ class TetherSystem:
         """Σ_k λ_k ∂²Φ_k/∂q² (the drive's constraints are linear)."""
         (H,) = self._k["constraint_hessian"](self.layout.local_y(q), self._per_substructure(lam))
         return self._y_pattern.assemble(H)
+
+    # ---- the integrator's fused fast path (FusedTerms) -------------------------------------
+    def newton_terms(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M q̈ − Q, Φ, the values of Φ_q) in one kernel call: the Newton residual's parts
+        (:class:`~settether.integrator.system.FusedTerms`)."""
+        lay = self.layout
+        r, phi, phi_y = self._k["newton"](
+            lay.local_x(q), lay.local_x(qd), lay.local_x(qdd), self.a_ref, self.drag(t),
+            lay.local_y(q),
+        )  # fmt: skip
+        f = self._scatter(r)
+        f[lay.tip] = self.disk_mass @ qdd[lay.tip]
+        drive_residual = q[lay.section(0)] - drive.section_position(self.scenario.spin, t)
+        Phi = np.concatenate([drive_residual, phi.T.ravel()])
+        values = self._jacobian_pattern.values(np.concatenate([np.ones(SECTION), phi_y.ravel()]))
+        return f, Phi, values
+
+    def tangent_terms(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: float, lam: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        """The values of M, ∂Q/∂q, ∂Q/∂q̇, ∂(M q̈)/∂q and Σ λ_k ∂²Φ_k/∂q² in one kernel call
+        (:class:`~settether.integrator.system.FusedTerms`); the drag's Jacobian vanishes with
+        the drag (Q_f is linear in f)."""
+        lay = self.layout
+        M, dQ_dx, dQ_dxd, dMa_dx, H = self._k["tangent"](
+            lay.local_x(q), lay.local_x(qd), lay.local_x(qdd), self.a_ref, self.drag(t),
+            lay.local_y(q), self._per_substructure(lam),
+        )  # fmt: skip
+        x = self._x_pattern
+        return {
+            "M": self._mass_pattern.values(np.concatenate([M.ravel(), self.disk_mass.ravel()])),
+            "dQ_dq": x.values(dQ_dx),
+            "dQ_dqd": x.values(dQ_dxd),
+            "dMa_dq": x.values(dMa_dx),
+            "H": self._y_pattern.values(H),
+        }
 
     # ---- output quantities ---------------------------------------------------------------
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:

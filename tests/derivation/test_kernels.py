@@ -209,6 +209,50 @@ def test_constraints_agree_with_the_numpy_oracle(kernels, sx, y, yd, lam):
 
 
 @settings(max_examples=10)
+@given(
+    x=columns(B), xd=columns(B), xdd=columns(B), a0=columns(N_A), f=columns(3),
+    end=columns(SECTION_SIZE), lam=columns(12),
+)  # fmt: skip
+def test_fused_newton_and_tangent_kernels_agree_with_the_numpy_oracle(
+    kernels, sx, modes, x, xd, xdd, a0, f, end, lam
+):
+    """The integrator's fused kernels: ``newton`` (M ẍ − Q, Φ, Φ_y) and ``tangent`` (M,
+    ∂Q/∂x, ∂Q/∂ẋ, ∂(M ẍ)/∂x, Σ λ_k ∂²Φ_k/∂y²) against the oracle, term by term."""
+    K, C = kernels.data.stiffness, kernels.data.damping
+    y = np.vstack([x, end])
+    zero = np.zeros((SECTION_SIZE, B))
+    amplitudes = np.hstack([np.zeros((N_A, SECTION_SIZE)), np.eye(N_A)])
+    newton, tangent = [], []
+    for k in range(N):
+        xk, xdk, xddk = x[:, k], xd[:, k], xdd[:, k]
+        M = oracle.mass_matrix(modes, xk)
+        Q = oracle.quadratic_velocity_forces(modes, xk, xdk)
+        Q = Q + oracle.distributed_load(modes, xk, f[:, k])
+        Q[SECTION_SIZE:] -= K @ (xk[SECTION_SIZE:] - a0[:, k]) + C @ xdk[SECTION_SIZE:]
+        newton.append(
+            {
+                "r": M @ xddk - Q,
+                "phi": oracle.constraints(y[:, k], kernels.data.length, N_A),
+                "phi_y": oracle.constraint_jacobian(y[:, k], N_A),
+            }
+        )
+        dQv_dx, dQv_dxd = oracle.quadratic_velocity_jacobians(modes, xk, xdk)
+        dQf_dx = oracle.distributed_load_jacobian(modes, xk, f[:, k])
+        tangent.append(
+            {
+                "M": M,
+                "dQ_dx": dQv_dx + dQf_dx + np.vstack([zero, -K @ amplitudes]),
+                "dQ_dxd": dQv_dxd + np.vstack([zero, -C @ amplitudes]),
+                "dMa_dx": oracle.mass_product_jacobian(modes, xk, xddk),
+                "H": oracle.constraint_hessian(B + 12, lam[:, k], N_A),
+            }
+        )
+    inputs = {"x": x, "xd": xd, "xdd": xdd, "a0": a0, "f": f, "y": y}
+    three_way(kernels, sx, "newton", newton, **inputs)
+    three_way(kernels, sx, "tangent", tangent, **inputs, lam=lam)
+
+
+@settings(max_examples=10)
 @given(x=columns(B), xd=columns(B), a0=columns(N_A))
 def test_elastic_and_damping_forces(kernels, sx, x, xd, a0):
     K, C = kernels.data.stiffness, kernels.data.damping

@@ -1,0 +1,102 @@
+"""The tether's fused fast path (TetherSystem.newton_terms, tangent_terms): the same values as
+the ConstrainedSystem callbacks, and the same steps as the integrator's protocol path.
+
+The fused kernels are checked against the NumPy oracle in tests/derivation/test_kernels.py;
+here their assembly into the global vectors and the CSR storage order of the matrices.
+"""
+
+import numpy as np
+import pytest
+
+from settether import api
+from settether.integrator import FusedTerms, Tangent, consistent_initial_state, step
+from settether.model.config import integrator_options
+from settether.model.run import build_system
+
+#: round-off agreement, relative to each output's largest entry
+RTOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def system_and_state():
+    # drag on (its Jacobian enters the tangent), Kelvin–Voigt damping, 2 substructures
+    scenario = api.load(
+        "quick",
+        [
+            "ffrf.substructures=2",
+            "drag.enabled=true",
+            "drag.force_per_length=1e-3",
+            "damping.law='kelvin-voigt'",
+            "solver.t_end=1",
+        ],
+    )
+    system, q0 = build_system(scenario)
+    options = integrator_options(scenario, system, q0)
+    rng = np.random.default_rng(7)
+    q = q0 + 1e-3 * rng.standard_normal(q0.size)
+    qd, qdd = rng.standard_normal(q0.size), rng.standard_normal(q0.size)
+    lam = rng.standard_normal(system.n_constraints)
+    return system, options, q0, (q, qd, qdd, 3.0, lam)
+
+
+def close(got, want):
+    scale = max(np.abs(want).max(), np.finfo(float).tiny)
+    assert np.abs(got - want).max() <= RTOL * scale, np.abs(got - want).max() / scale
+
+
+def test_fused_terms_equal_the_protocol_callbacks(system_and_state):
+    system, _, _, (q, qd, qdd, t, lam) = system_and_state
+    assert isinstance(system, FusedTerms)
+    f, Phi, jacobian = system.newton_terms(q, qd, qdd, t)
+    close(f, system.mass(q) @ qdd - system.forces(q, qd, t))
+    close(Phi, system.constraints(q, t))
+    close(jacobian, system.constraint_jacobian(q, t).data)
+    terms = system.tangent_terms(q, qd, qdd, t, lam)
+    dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
+    expected = {
+        "M": system.mass(q),
+        "dQ_dq": dQ_dq,
+        "dQ_dqd": dQ_dqd,
+        "dMa_dq": system.mass_product_jacobian(q, qdd),
+        "H": system.constraint_hessian_product(q, t, lam),
+    }
+    assert terms.keys() == expected.keys()
+    for name, matrix in expected.items():
+        assert matrix.format == "csr"
+        close(terms[name], matrix.data)
+
+
+class ProtocolOnly:
+    """The same tether seen through the ConstrainedSystem callbacks alone."""
+
+    _names = (
+        "n_coordinates", "n_constraints", "mass", "mass_product_jacobian", "forces",
+        "force_jacobians", "constraints", "constraint_jacobian", "constraint_time_derivative",
+        "constraint_acceleration_terms", "constraint_hessian_product",
+    )  # fmt: skip
+
+    def __init__(self, system):
+        for name in self._names:
+            setattr(self, name, getattr(system, name))
+
+
+def test_steps_through_the_fused_path_equal_the_protocol_path(system_and_state):
+    """Ten steps of each path from the same consistent state: the same iterations and
+    factorisations; q equal to round-off, q̇, q̈ (which carry 2/Δt and 4/Δt² times the
+    round-off of q) within the integrator's velocity and acceleration tolerances."""
+    system, options, q0, _ = system_and_state
+    plain = ProtocolOnly(system)
+    assert not isinstance(plain, FusedTerms)
+    initial = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+    states, reports = {}, {}
+    for name, target in (("fused", system), ("protocol", plain)):
+        tangent, state, work = Tangent(), initial, []
+        for _ in range(10):
+            state, report = step(target, state, options.dt, options, tangent)
+            work.append((report.iterations, report.factorisations))
+        states[name], reports[name] = state, work
+    assert reports["fused"] == reports["protocol"]
+    fused, protocol = states["fused"], states["protocol"]
+    close(fused.q, protocol.q)
+    assert np.abs(fused.qd - protocol.qd).max() <= options.velocity_tol
+    assert np.abs(fused.qdd - protocol.qdd).max() <= options.acceleration_tol
