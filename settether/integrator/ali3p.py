@@ -302,8 +302,10 @@ def integrate(
     observer: Observer | None = None,
     observe_every: int = 1,
     record_every: int = 1,
+    t_end: float | None = None,
 ) -> IntegrationResult:
-    """Advance ``n_steps`` steps of ``options.dt`` from ``initial``.
+    """Advance ``n_steps`` steps of ``options.dt`` from ``initial`` (the last one shortened to
+    end exactly at ``t_end`` when given).
 
     Parameters
     ----------
@@ -321,6 +323,10 @@ def integrate(
     record_every
         keep every ``record_every``-th state in the histories (0: only the initial and the last
         state; stream the rest through ``observer``).
+    t_end
+        the end time, s: the last step is t_end − t (at most ``options.dt``; taken as
+        ``options.dt`` when within 1e-9 of it relative, so that a whole number of steps keeps
+        one step size). None: n_steps full steps.
 
     Returns
     -------
@@ -335,6 +341,13 @@ def integrate(
             f"n_steps = {n_steps} and record_every = {record_every} must be >= 0, "
             f"observe_every = {observe_every} >= 1"
         )
+    if t_end is not None and n_steps > 0:
+        last = t_end - initial.t - (n_steps - 1) * options.dt
+        if not 0.0 < last <= options.dt * (1.0 + _SAME_STEP):
+            raise ValueError(
+                f"t_end = {t_end} is not within the last of {n_steps} steps of {options.dt} "
+                f"from t = {initial.t}"
+            )
     n_rows = (n_steps // record_every if record_every else 0) + 2
     t_hist = np.empty(n_rows)
     q_hist = np.empty((n_rows, initial.q.size))
@@ -363,7 +376,10 @@ def integrate(
     started = time.perf_counter()
     try:
         for k in range(1, n_steps + 1):
-            new_state, report = _advance(system, state, options.dt, options, tangent, 0)
+            dt = options.dt
+            if k == n_steps and t_end is not None and t_end - state.t < dt * (1.0 - _SAME_STEP):
+                dt = t_end - state.t
+            new_state, report = _advance(system, state, dt, options, tangent, 0)
             for name in _INT_STATS:
                 int_stats[name][k - 1] = getattr(report, name)
             for name in _FLOAT_STATS:
@@ -399,5 +415,7 @@ def integrate(
     )
 
 
+#: a last step within this relative distance of Δt is a full one
+_SAME_STEP = 1e-9
 _INT_STATS = ("iterations", "factorisations", "projection_iterations", "halvings")
 _FLOAT_STATS = ("constraint_residual", "velocity_residual", "acceleration_residual")

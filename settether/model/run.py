@@ -102,7 +102,10 @@ def run(
             if progress is not None:
                 progress(new_state.t, k)
 
-        result = integrate(system, state, n_steps, options, observer=observe, record_every=0)
+        result = integrate(
+            system, state, n_steps, options, observer=observe, record_every=0,
+            t_end=scenario.solver.t_end,
+        )  # fmt: skip
         final = result.final
         if tracker.stored_step != result.stats.steps:  # the last state reached, always stored
             tracker.store(result.stats.steps, final.t, final.q, final.qd)
