@@ -22,7 +22,11 @@ A step's cost is (wall(N steps) − wall(1 step)) / (N − 1) of two runs throug
 kernels are compiled (or loaded) by a warm-up run before any clock starts. Usage::
 
     python benchmarks/speed.py [--ffrf 3 6 12 15 30 60] [--ancf 8 16 32] [--steps 200]
-                               [--baseline faf3c2b] [--repeat 2] [--paper] [--long] [--json]
+                               [--baseline faf3c2b] [--repeat 2] [--paper] [--long] [--check]
+                               [--json]
+
+``--check`` compares the fixed-step contactor histories of quick and set30-super-n6 with the
+baseline's (unchanged: within 1e-9 m); the exit status is 1 when they differ more.
 """
 
 from __future__ import annotations
@@ -40,6 +44,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 #: the case every row is a variant of
 CASE = "set30-super-n6"
+#: scenarios whose fixed-step contactor histories ``--check`` compares with the baseline's
+CHECKED = ("quick", "set30-super-n6")
+#: the largest difference ``--check`` accepts, m: the fixed-step results are unchanged
+CHECK_TOLERANCE = 1e-9
 
 
 def _scenario(model: str, size: int, overrides: list[str]):
@@ -146,6 +154,14 @@ def _paper(long: bool) -> dict[str, float]:
     return rows
 
 
+def _contactor(name: str) -> dict[str, list]:
+    """The stored contactor history of the fixed-step run of scenario ``name``."""
+    from settether import api
+
+    _, result = _timed_run(api.load(name))
+    return {"time": result.time.tolist(), "contactor": result.contactor_position.tolist()}
+
+
 def worker(document: dict) -> dict:
     """Run the cases of ``document`` in this process (whichever settether it imports)."""
     import settether
@@ -154,6 +170,8 @@ def worker(document: dict) -> dict:
     report = {"settether": str(Path(settether.__file__).parent), "rows": rows}
     if document.get("paper"):
         report.update(_paper(document.get("long", False)))
+    if document.get("check"):
+        report["check"] = {name: _contactor(name) for name in CHECKED}
     return report
 
 
@@ -189,6 +207,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=2, help="alternations of both sides")
     parser.add_argument("--paper", action="store_true", help="time the paper's 1500 s case")
     parser.add_argument("--long", action="store_true", help="and a 20,000 s run (this code)")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help=f"compare the contactor histories of {', '.join(CHECKED)} with the baseline's",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -198,16 +221,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.steps < 2 or args.repeat < 1:
         parser.error("--steps must be at least 2 and --repeat at least 1")
     cases = [("ffrf", n) for n in args.ffrf] + [("ancf", e) for e in args.ancf]
+    if args.check and not args.baseline:
+        parser.error("--check needs a --baseline")
     document = {"cases": cases, "steps": args.steps, "paper": args.paper, "long": args.long}
     baseline_document = {**document, "long": False}
     ours, theirs = [], []
     with tempfile.TemporaryDirectory(prefix="settether-bench-") as folder:
         tree = _baseline_tree(args.baseline, Path(folder)) if args.baseline else None
         try:
-            for _ in range(args.repeat):
-                ours.append(_run_side(ROOT, document))
+            for repeat in range(args.repeat):
+                check = args.check and repeat == 0
+                ours.append(_run_side(ROOT, {**document, "check": check}))
                 if tree is not None:
-                    theirs.append(_run_side(tree, baseline_document))
+                    theirs.append(_run_side(tree, {**baseline_document, "check": check}))
         finally:
             if tree is not None:
                 subprocess.run(
@@ -215,11 +241,33 @@ def main(argv: list[str] | None = None) -> int:
                     capture_output=True,
                 )
     report = _summarise(args, ours, theirs)
+    if args.check:
+        report["check"] = _compare(ours[0]["check"], theirs[0]["check"])
     if args.json:
         print(json.dumps(report, indent=2))
     else:
         _print(report)
-    return 0
+    return 0 if all(c["passed"] for c in report.get("check", {}).values()) else 1
+
+
+def _compare(ours: dict, theirs: dict) -> dict:
+    """Largest difference of the contactor histories, m, per checked scenario."""
+    import numpy as np
+
+    checks = {}
+    for name in CHECKED:
+        a, b = ours[name], theirs[name]
+        same_times = len(a["time"]) == len(b["time"]) and np.allclose(a["time"], b["time"])
+        difference = (
+            float(np.abs(np.array(a["contactor"]) - np.array(b["contactor"])).max())
+            if same_times
+            else float("inf")
+        )
+        checks[name] = {
+            "max_difference_m": difference,
+            "passed": difference <= CHECK_TOLERANCE,
+        }
+    return checks
 
 
 def _summarise(args, ours: list[dict], theirs: list[dict]) -> dict:
@@ -278,6 +326,12 @@ def _print(report: dict) -> None:
         b = ffrf[-1]
         growth = (b["us_per_step"] / a["us_per_step"]) / (b["size"] / a["size"])
         print(f"cost growth n = {a['size']} → {b['size']} over n: {growth:.2f} (target ≤ 1)")
+    for name, check in report.get("check", {}).items():
+        verdict = "unchanged" if check["passed"] else "CHANGED"
+        print(
+            f"check {name}: contactor within {check['max_difference_m']:.2e} m of the "
+            f"baseline's ({verdict}, tolerance {CHECK_TOLERANCE:g} m)"
+        )
     for key, label in (
         ("paper_1500s_seconds", "settether run set30-super-n6 (1500 s, plots off)"),
         ("long_20000s_seconds", "set30-super-n6 over 20,000 s"),
