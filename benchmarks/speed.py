@@ -4,20 +4,21 @@ For the substructure model (FFRF, n = 3 … 60 substructures) and the ANCF refer
 elements) on the paper's supercritical case (set30-super-n6: L = 30 m spun up to 0.1 rad/s,
 Δt = 0.05 s; the ANCF reference undamped, as it has no modal damping law) it prints
 
-- µs per step of this code and of the code at ``--baseline`` (default faf3c2b), and their
+- µs of CPU time per step (the process's own, so that other jobs on a shared machine do not
+  enter it) of this code and of the code at ``--baseline`` (default faf3c2b), and their
   ratio. The baseline is checked out as a git worktree in a temporary folder and run in a
   subprocess with that folder first on its import path; both sides go through the public API
   only (:func:`settether.api.run`), so any commit can be compared. The two sides alternate
   ``--repeat`` times in one sitting, so the machine's load affects both alike; the best of
   the repeats is reported with the spread (max/min − 1) of this code's times;
 - the floor of the FFRF step: the compiled Newton residual and tangent kernels and one band
-  solve, each timed in isolation, and the ratio step cost / floor;
+  solve, each timed (CPU) in isolation, and the ratio step cost / floor;
 - Newton iterations, factorisations and projection solves per step;
 - with ``--paper``: the wall time of ``settether run set30-super-n6`` (1500 s, plots off,
   results written) on both sides, and of a 20,000 s run of the same case on this code
   (``--long``), the baseline's projected from its cost per step.
 
-A step's cost is (wall(N steps) − wall(1 step)) / (N − 1) of two runs through
+A step's cost is (cpu(N steps) − cpu(1 step)) / (N − 1) of two runs through
 :func:`settether.api.run`, so the set-up (kernels loaded, initial state) does not count; the
 kernels are compiled (or loaded) by a warm-up run before any clock starts. Usage::
 
@@ -34,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -58,15 +60,16 @@ def _scenario(model: str, size: int, overrides: list[str]):
     return api.load(CASE, ["model=ancf", f"ancf.elements={size}", "damping.law=none", *overrides])
 
 
-def _timed_run(scenario, out: str | None = None) -> tuple[float, object]:
+def _timed_run(scenario, out: str | None = None, clock=time.perf_counter) -> tuple[float, object]:
+    """(seconds on ``clock``, result) of one run through the public API."""
     from settether import api
 
-    start = time.perf_counter()
+    start = clock()
     result = api.run(scenario, out=out, plots=False)
-    wall = time.perf_counter() - start
+    seconds = clock() - start
     if result.status != "completed":
         raise RuntimeError(f"{scenario.name}: {result.status}: {result.message}")
-    return wall, result
+    return seconds, result
 
 
 def _per_step(model: str, size: int, steps: int) -> dict[str, float]:
@@ -75,14 +78,14 @@ def _per_step(model: str, size: int, steps: int) -> dict[str, float]:
     one = _scenario(model, size, [f"solver.t_end={dt}", "output.every=10"])
     many = _scenario(model, size, [f"solver.t_end={steps * dt}", "output.every=10"])
     _timed_run(one)  # compile or load the kernels
-    setup, _ = _timed_run(one)
-    wall, result = _timed_run(many)
+    setup, _ = _timed_run(one, clock=time.process_time)
+    seconds, result = _timed_run(many, clock=time.process_time)
     stats = result.statistics
     row = {
         "model": model,
         "size": size,
         "steps": result.steps,
-        "us_per_step": 1e6 * (wall - setup) / (result.steps - 1),
+        "us_per_step": 1e6 * (seconds - setup) / (result.steps - 1),
     }
     for name in ("iterations_per_step", "factorisations", "projection_iterations"):
         if name in stats:
@@ -129,13 +132,13 @@ def _floor(scenario) -> dict[str, float]:
 
 
 def _best_of(call, repeats: int = 5, calls: int = 200) -> float:
-    """The best of ``repeats`` mean times of ``calls`` calls, µs."""
+    """The best of ``repeats`` mean CPU times of ``calls`` calls, µs."""
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         for _ in range(calls):
             call()
-        best = min(best, (time.perf_counter() - start) / calls)
+        best = min(best, (time.process_time() - start) / calls)
     return 1e6 * best
 
 
@@ -149,8 +152,10 @@ def _paper(long: bool) -> dict[str, float]:
         cases["long_20000s_seconds"] = ["solver.t_end=20000"]
     for name, overrides in cases.items():
         with tempfile.TemporaryDirectory() as out:
+            cpu = time.process_time()
             wall, _ = _timed_run(api.load(CASE, overrides), out=out)
         rows[name] = wall
+        rows[name.replace("_seconds", "_cpu_seconds")] = time.process_time() - cpu
     return rows
 
 
@@ -226,6 +231,9 @@ def main(argv: list[str] | None = None) -> int:
     document = {"cases": cases, "steps": args.steps, "paper": args.paper, "long": args.long}
     baseline_document = {**document, "long": False}
     ours, theirs = [], []
+    # a SIGTERM (timeout, kill) ends the run through the finally below, which removes the
+    # baseline worktree
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     with tempfile.TemporaryDirectory(prefix="settether-bench-") as folder:
         tree = _baseline_tree(args.baseline, Path(folder)) if args.baseline else None
         try:
@@ -289,7 +297,12 @@ def _summarise(args, ours: list[dict], theirs: list[dict]) -> dict:
             merged["over_floor"] = merged["us_per_step"] / merged["floor_us"]
         rows.append(merged)
     report = {"baseline": args.baseline, "steps": args.steps, "repeat": args.repeat, "rows": rows}
-    for key in ("paper_1500s_seconds", "long_20000s_seconds"):
+    for key in (
+        "paper_1500s_seconds",
+        "paper_1500s_cpu_seconds",
+        "long_20000s_seconds",
+        "long_20000s_cpu_seconds",
+    ):
         if key in ours[0]:
             report[key] = min(r[key] for r in ours)
             if theirs and key in theirs[0]:
@@ -306,7 +319,7 @@ def _print(report: dict) -> None:
         f"baseline {report['baseline'] or '(none)'}"
     )
     header = (
-        f"{'model':>5} {'n':>4} {'us/step':>9} {'spread':>7} {'baseline':>9} {'speedup':>8}"
+        f"{'model':>5} {'n':>4} {'cpu us/st':>9} {'spread':>7} {'baseline':>9} {'speedup':>8}"
         f" {'floor':>7} {'/floor':>7} {'Newton':>7} {'fact':>6} {'proj':>6}"
     )
     print(header)
@@ -341,7 +354,8 @@ def _print(report: dict) -> None:
             if base is None and key == "long_20000s_seconds":
                 base = report.get("baseline_long_20000s_projected_seconds")
             tail = f" (baseline {base:.1f} s)" if base is not None else ""
-            print(f"{label}: {report[key]:.1f} s wall{tail}")
+            cpu = report.get(key.replace("_seconds", "_cpu_seconds"), float("nan"))
+            print(f"{label}: {report[key]:.1f} s wall, {cpu:.1f} s CPU{tail}")
 
 
 if __name__ == "__main__":
