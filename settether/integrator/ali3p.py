@@ -40,6 +40,10 @@ projection solves min ½ |v − v*|²_W subject to Φ_q v + b = 0 by its own aug
 iteration, preconditioned by the factorised tangent, until the constraint residual is below
 its tolerance: the tangent's penalty alone would leave a residual of relative size
 |W| / ((Δt²/4) α |Φ_q|²).
+
+The system's terms come through :class:`~.terms.StepTerms`: one fused evaluation per Newton
+iteration and one per tangent when the system offers them (:class:`~.system.FusedTerms`),
+else the protocol's separate callbacks; the iterates are the same either way.
 """
 
 from __future__ import annotations
