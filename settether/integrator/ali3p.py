@@ -40,6 +40,10 @@ projection solves min ½ |v − v*|²_W subject to Φ_q v + b = 0 by its own aug
 iteration, preconditioned by the factorised tangent, until the constraint residual is below
 its tolerance: the tangent's penalty alone would leave a residual of relative size
 |W| / ((Δt²/4) α |Φ_q|²).
+
+The system's terms come through :class:`~.terms.StepTerms`: one fused evaluation per Newton
+iteration and one per tangent when the system offers them (:class:`~.system.FusedTerms`),
+else the protocol's separate callbacks; the iterates are the same either way.
 """
 
 from __future__ import annotations
@@ -174,7 +178,8 @@ def step(
     dq_norm = phi_norm = r_norm_back = np.inf
     fresh = False  # factorised at an iterate of this step
     slow = False  # the last correction shrank too little
-    back = None  # the last iterate whose correction was solved: (q, q̇, q̈, λ*, M, Φ_q, r, |r|)
+    back = None  # the last iterate whose correction was solved: (q, q̇, q̈, λ*, r, |r|)
+    terms = tangent.terms_of(system)
 
     def failure(reason: str) -> ConvergenceError:
         return ConvergenceError(
@@ -191,8 +196,7 @@ def step(
         while True:
             qd = c1 * q + qd_hat
             qdd = c2 * q + qdd_hat
-            Phi = system.constraints(q, t1)
-            Phi_q = system.constraint_jacobian(q, t1)
+            f, Phi, Phi_q, Phi_qT = terms.residual(q, qd, qdd, t1)
             phi_norm = max_abs(Phi)
             if iterations:
                 lam = lam + alpha * Phi
@@ -202,24 +206,22 @@ def step(
                 raise failure("Newton did not converge")
             if slow:
                 tangent.invalidate()
-            M = system.mass(q)
-            r = h * (M @ qdd + Phi_q.T @ (lam + alpha * Phi) - system.forces(q, qd, t1))
+            r = h * (f + Phi_qT @ (lam + alpha * Phi))
             r_norm = max_abs(r)
             if not np.isfinite(r_norm):
                 raise failure("non-finite Newton residual")
             if not fresh and r_norm > r_norm_back:
                 # a factorisation from an earlier step made things worse: back to the last
-                # iterate and a fresh tangent there
-                q, qd, qdd, lam, M, Phi_q, r, r_norm = back
+                # iterate (its Φ_q evaluated again) and a fresh tangent there
+                q, qd, qdd, lam, r, r_norm = back
+                Phi_q = terms.residual(q, qd, qdd, t1)[2]
                 dq_norm, slow = np.inf, False
                 tangent.invalidate()
-            back = (q, qd, qdd, lam, M, Phi_q, r, r_norm)
+            back = (q, qd, qdd, lam, r, r_norm)
             r_norm_back = r_norm
             if tangent.solve is None:
-                tangent.factorise(
-                    system, q=q, qd=qd, qdd=qdd, t=t1, lam=lam, M=M, Phi_q=Phi_q,
-                    dt=dt, alpha=alpha,
-                )  # fmt: skip
+                matrices = terms.tangent(q, qd, qdd, t1, lam)
+                tangent.factorise_terms(matrices, Phi_q, dt=dt, alpha=alpha)
                 fresh = True
             dq = tangent.solve(r)
             q = q - dq
@@ -237,7 +239,6 @@ def step(
             tangent.reject_reuse()
         W = tangent.weight
         abar = h * alpha
-        Phi_qT = Phi_q.T
         qd, tangent.sigma_v, n_velocity, velocity_residual, ok = augmented_projection(
             tangent.solve, W, Phi_q, W @ qd, qd, system.constraint_time_derivative(q, t1),
             abar, options.velocity_tol, options.max_projection_iterations, tangent.sigma_v,
@@ -312,8 +313,10 @@ def integrate(
     observe_every: int = 1,
     record_every: int = 1,
     accepted: Callable[[StepState], None] | None = None,
+    t_end: float | None = None,
 ) -> IntegrationResult:
-    """Advance ``n_steps`` steps of ``options.dt`` from ``initial``.
+    """Advance ``n_steps`` steps of ``options.dt`` from ``initial`` (the last one shortened to
+    end exactly at ``t_end`` when given).
 
     Parameters
     ----------
@@ -338,6 +341,10 @@ def integrate(
         integrated over a halved step from its ends alone is off by the halves' difference).
         A step that fails after some of its parts were reached leaves them seen: a consumer
         takes the parts into account at the ``observer`` call of their step.
+    t_end
+        the end time, s: the last step is t_end − t (at most ``options.dt``; taken as
+        ``options.dt`` when within 1e-9 of it relative, so that a whole number of steps keeps
+        one step size). None: n_steps full steps.
 
     Returns
     -------
@@ -352,6 +359,13 @@ def integrate(
             f"n_steps = {n_steps} and record_every = {record_every} must be >= 0, "
             f"observe_every = {observe_every} >= 1"
         )
+    if t_end is not None and n_steps > 0:
+        last = t_end - initial.t - (n_steps - 1) * options.dt
+        if not 0.0 < last <= options.dt * (1.0 + _SAME_STEP):
+            raise ValueError(
+                f"t_end = {t_end} is not within the last of {n_steps} steps of {options.dt} "
+                f"from t = {initial.t}"
+            )
     n_rows = (n_steps // record_every if record_every else 0) + 2
     t_hist = np.empty(n_rows)
     q_hist = np.empty((n_rows, initial.q.size))
@@ -380,7 +394,10 @@ def integrate(
     started = time.perf_counter()
     try:
         for k in range(1, n_steps + 1):
-            new_state, report = _advance(system, state, options.dt, options, tangent, 0, accepted)
+            dt = options.dt
+            if k == n_steps and t_end is not None and t_end - state.t < dt * (1.0 - _SAME_STEP):
+                dt = t_end - state.t
+            new_state, report = _advance(system, state, dt, options, tangent, 0, accepted)
             for name in _INT_STATS:
                 int_stats[name][k - 1] = getattr(report, name)
             for name in _FLOAT_STATS:
@@ -416,5 +433,7 @@ def integrate(
     )
 
 
+#: a last step within this relative distance of Δt is a full one
+_SAME_STEP = 1e-9
 _INT_STATS = ("iterations", "factorisations", "projection_iterations", "halvings")
 _FLOAT_STATS = ("constraint_residual", "velocity_residual", "acceleration_residual")

@@ -106,8 +106,9 @@ def run(
             tracker.accept(new_state.t, new_state.q, new_state.qd, new_state.lam)
 
         result = integrate(
-            system, state, n_steps, options, observer=observe, record_every=0, accepted=accept
-        )
+            system, state, n_steps, options, observer=observe, record_every=0,
+            accepted=accept, t_end=scenario.solver.t_end,
+        )  # fmt: skip
         final = result.final
         if tracker.stored_step != result.stats.steps:  # the last state reached, always stored
             tracker.store(result.stats.steps, final.t, final.q, final.qd)
