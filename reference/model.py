@@ -168,10 +168,10 @@ def run(
         position_scale=scenario.tether.length,
         max_iterations=solver.max_iterations,
     )
-    recorder = Recorder(stream_directory)
     ledger = _Ledger()
     n_steps = int(math.ceil(solver.t_end / solver.dt - 1e-9))
     h = solver.t_end / n_steps
+    recorder = Recorder(stream_directory, frame_interval=out.frame_interval, dt=h)
     pending = sorted(out.snapshot_times)
     stats = {
         "newton_iterations": 0,
@@ -194,6 +194,8 @@ def run(
         while pending and s.t >= pending[0] - 0.5 * h:
             recorder.snapshot(s.t, beam.centreline(s.q, out.stations))
             pending.pop(0)
+        if recorder.frame_due(s.t):
+            recorder.frame(s.t, beam.centreline(s.q, out.stations))
 
     state = initial_state(beam, q0, np.zeros(beam.n_q), 0.0)
     store(state)

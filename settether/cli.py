@@ -11,7 +11,7 @@
     settether sweep [SCENARIO] --grid key=v1,v2,... [--grid ...] [--model ffrf|ancf]
                     [--set key=value ...] [--out DIR] [--workers N | --scheduler ADDRESS]
     settether reproduce [--out DIR] [--workers N | --scheduler ADDRESS] [--short]
-                        [--set key=value ...]
+                        [--record DIR] [--set key=value ...]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -138,6 +138,11 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument(
         "--short", action="store_true", help="Table I and Figs. 7-8 only (no L = 100 m, ω = 1)"
     )
+    reproduce.add_argument(
+        "--record", type=Path, metavar="DIR",
+        help="also write the reproduction record DIR/reproduction.md and its figures "
+        "(settether.record), e.g. docs",
+    )  # fmt: skip
     reproduce.add_argument(
         "--set", dest="overrides", action="extend", nargs="+", default=[],
         metavar="KEY=VALUE", help="override fields of every case, e.g. solver.t_end=100",
@@ -302,12 +307,14 @@ def _reproduce(args: argparse.Namespace) -> int:
     from settether import reproduce
 
     _output_directory(args.out)
+    if args.record is not None:
+        _output_directory(args.record)
     print(f"settether: reproducing the paper's cases -> {args.out}", file=sys.stderr)
     client = _dask_client(args.scheduler)
     try:
         written = reproduce.reproduce(
             args.out, workers=args.workers, client=client, overrides=args.overrides,
-            long=not args.short, on_done=_report_run,
+            long=not args.short, on_done=_report_run, record=args.record,
         )  # fmt: skip
     finally:
         if client is not None:

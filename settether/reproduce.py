@@ -21,6 +21,8 @@ into ``DIR`` (default ``runs/reproduce``):
   does not hold is a result, and the command still succeeds.
 
 Every run lives in ``DIR/runs/<case>-<hash>/`` with its own results, summary and plots.
+``--record docs`` also writes the committed record ``docs/reproduction.md`` with its figures
+(:mod:`settether.record`).
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +52,10 @@ __all__ = [
     "figure_8",
     "figure_9",
     "figure_10",
+    "findings_markdown",
     "omega_one_shapes",
     "reproduce",
+    "table_markdown",
     "table_one",
 ]
 
@@ -276,11 +281,8 @@ def findings(
     return out
 
 
-def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
-    with (out / "table1.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+def table_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """Table I (the rows of :func:`table_one`) as a Markdown table."""
     lines = [
         "| L (m) | mode | analytic (rad/s) | FFRF (rad/s) | error | ANCF (rad/s) | error |",
         "|---|---|---|---|---|---|---|",
@@ -290,18 +292,58 @@ def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
         f"| {r['ffrf_error']:+.2e} | {r['ancf']:.6g} | {r['ancf_error']:+.2e} |"
         for r in rows
     ]
-    (out / "table1.md").write_text("\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
+
+
+def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
+    with (out / "table1.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    (out / "table1.md").write_text(table_markdown(rows))
+
+
+#: column headings of the findings table by :class:`Finding` field (others: the field's name)
+FINDING_HEADINGS = {
+    "name": "finding",
+    "paper": "the paper",
+    "measured": "measured here",
+    "value": "value",
+    "holds": "holds",
+}
+
+
+def _cell(value: Any) -> str:
+    """One table cell: numbers to 4 significant digits, lists joined, None as a dash."""
+    if isinstance(value, bool):
+        return "yes" if value else "**no**"
+    if isinstance(value, int | float):
+        return f"{value:.4g}"
+    if isinstance(value, list | tuple):
+        return ", ".join(_cell(v) for v in value)
+    if isinstance(value, dict):
+        return "; ".join(f"{k}: {_cell(v)}" for k, v in value.items())
+    if value is None:
+        return "—"
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def findings_markdown(items: Sequence[Finding]) -> str:
+    """The findings as a Markdown table, one column per field of the findings' class
+    (:class:`Finding`: a field added there appears here without change)."""
+    names = [f.name for f in fields(items[0] if items else Finding)]
+    lines = [
+        "| " + " | ".join(FINDING_HEADINGS.get(n, n.replace("_", " ")) for n in names) + " |",
+        "|" + "---|" * len(names),
+    ]
+    lines += ["| " + " | ".join(_cell(getattr(f, n)) for n in names) + " |" for f in items]
+    return "\n".join(lines) + "\n"
 
 
 def _write_findings(items: list[Finding], out: Path) -> None:
     document = json_ready([asdict(f) for f in items])
     (out / "findings.json").write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
-    lines = ["| finding | the paper | measured here | value | holds |", "|---|---|---|---|---|"]
-    for f in items:
-        value = f.value if isinstance(f.value, list) else [f.value]
-        shown = ", ".join(f"{v:.4g}" for v in value)
-        lines.append(f"| {f.name} | {f.paper} | {f.measured} | {shown} | {f.holds} |")
-    (out / "findings.md").write_text("\n".join(lines) + "\n")
+    (out / "findings.md").write_text(findings_markdown(items))
 
 
 def reproduce(
@@ -313,13 +355,16 @@ def reproduce(
     long: bool = True,
     table: bool = True,
     on_done: Callable[[dict[str, Any]], None] | None = None,
+    record: str | Path | None = None,
 ) -> dict[str, Path]:
     """Run the paper's cases and write the table, figures and findings (module docstring).
 
     ``overrides`` (``key=value``) apply to every case (e.g. a shorter ``solver.t_end`` for a
     trial); ``long=False`` leaves out Figs. 9–10 and the ω = 1 rad/s case; ``table=False``
-    leaves out Table I. Returns the written files by name.
+    leaves out Table I; ``record``: a folder (``docs``) that also gets the reproduction record
+    (:mod:`settether.record`). Returns the written files by name.
     """
+    started = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = dict(FIGURE_8_CASES)
@@ -344,9 +389,19 @@ def reproduce(
         path = out / f"{name}.png"
         fig.savefig(path, dpi=120)
         written[name] = path
-    _write_findings(findings(fig8, extra), out)
+    items = findings(fig8, extra)
+    _write_findings(items, out)
     written["findings"] = out / "findings.md"
-    if table:
-        _write_table(table_one(overrides), out)
+    rows = table_one(overrides) if table else None
+    if rows is not None:
+        _write_table(rows, out)
         written["table1"] = out / "table1.md"
+    if record is not None:
+        from settether.record import write_record
+
+        written["record"] = write_record(
+            record, figures=figures, findings=items, table=rows, runs=results, out=out,
+            workers=workers, overrides=overrides, long=long,
+            seconds=time.perf_counter() - started,
+        )  # fmt: skip
     return written

@@ -58,7 +58,7 @@ def software_versions() -> dict[str, str]:
     from importlib import metadata
 
     versions = {"python": platform.python_version(), "platform": platform.platform()}
-    for dist in ("settether", "numpy", "scipy", "casadi", "sympy"):
+    for dist in ("settether", "numpy", "scipy", "casadi", "sympy", "matplotlib"):
         try:
             versions[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
@@ -115,6 +115,11 @@ class RunResult:
     snapshot_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: centreline points per snapshot, global, (n_snapshots, n_points, 3), m
     snapshots: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    #: times of the animation frames (every ``output.frame_interval``), s
+    frame_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: centreline points per frame, root to tip at stations equally spaced in the undeformed
+    #: arc length, global, (n_frames, n_points, 3), m
+    frames: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
     #: solver statistics (iterations, factorisations, halvings, …)
     statistics: Mapping[str, Any] = field(default_factory=dict)
     #: software versions (see :func:`software_versions`)
@@ -212,8 +217,9 @@ class RunResult:
         }
         arrays = {name: getattr(self, name) for name in HISTORIES}
         arrays.update(
-            states=self.states, snapshot_times=self.snapshot_times, snapshots=self.snapshots
-        )
+            states=self.states, snapshot_times=self.snapshot_times, snapshots=self.snapshots,
+            frame_times=self.frame_times, frames=self.frames,
+        )  # fmt: skip
         tmp = out / "results.tmp.npz"
         np.savez_compressed(tmp, metadata=np.array(json.dumps(metadata)), **arrays)
         tmp.replace(out / "results.npz")
@@ -277,13 +283,29 @@ class Recorder:
     stream_directory
         If given, ``contactor.csv`` is created there at once and a row is appended (and
         flushed) at every :meth:`record`, so a killed run still leaves its contactor path.
+    frame_interval
+        Time between the centreline frames (``output.frame_interval``), s; 0: no frames.
+    dt
+        The time step, s: a frame is due at the first state within half a step of the next
+        multiple of ``frame_interval``.
     """
 
-    def __init__(self, stream_directory: str | Path | None = None) -> None:
+    def __init__(
+        self,
+        stream_directory: str | Path | None = None,
+        *,
+        frame_interval: float = 0.0,
+        dt: float = 0.0,
+    ) -> None:
         self._rows: dict[str, list[Any]] = {name: [] for name in HISTORIES}
         self._states: list[np.ndarray] = []
         self._snapshot_times: list[float] = []
         self._snapshots: list[np.ndarray] = []
+        self._frame_times: list[float] = []
+        self._frames: list[np.ndarray] = []
+        self._frame_interval = frame_interval
+        self._half_step = 0.5 * dt
+        self._next_frame = 0.0 if frame_interval > 0.0 else math.inf
         self._stream: IO[str] | None = None
         if stream_directory is not None:
             Path(stream_directory).mkdir(parents=True, exist_ok=True)
@@ -318,6 +340,17 @@ class Recorder:
         self._snapshot_times.append(float(t))
         self._snapshots.append(np.asarray(points, dtype=float).copy())
 
+    def frame_due(self, t: float) -> bool:
+        """Whether an animation frame is due at time t (then call :meth:`frame`)."""
+        return t >= self._next_frame - self._half_step
+
+    def frame(self, t: float, points: np.ndarray) -> None:
+        """Store the centreline (n_points, 3) at time t as an animation frame."""
+        self._frame_times.append(float(t))
+        self._frames.append(np.asarray(points, dtype=float).copy())
+        due = math.floor((t + self._half_step) / self._frame_interval) + 1
+        self._next_frame = due * self._frame_interval
+
     def close(self) -> None:
         """Close the contactor stream (idempotent)."""
         if self._stream is not None:
@@ -336,10 +369,13 @@ class Recorder:
             arrays[name] = np.asarray(rows, dtype=float).reshape(shape)
         states = np.asarray(self._states[:complete]) if self._states else np.zeros((0, 0))
         snaps = np.asarray(self._snapshots) if self._snapshots else np.zeros((0, 0, 3))
+        frames = np.asarray(self._frames) if self._frames else np.zeros((0, 0, 3))
         return RunResult(
             states=states,
             snapshot_times=np.asarray(self._snapshot_times, dtype=float),
             snapshots=snaps,
+            frame_times=np.asarray(self._frame_times, dtype=float),
+            frames=frames,
             **arrays,
             **fields_,
         )

@@ -476,6 +476,9 @@ class Output(_Validated):
     snapshot_times: tuple[float, ...] = _param((), "list of s")
     #: centreline stations per substructure (FFRF) or element (ANCF) in the snapshots
     stations: int = _param(8, "", ge=2, le=200, integer=True)
+    #: store the centreline as an animation frame every this many seconds (0: none), s; the
+    #: frames feed ``settether animate`` and ``settether export`` (not the kernels)
+    frame_interval: float = _param(1.0, "s", ge=0)
 
 
 _SECTIONS: dict[str, type] = {

@@ -125,6 +125,8 @@ class OutputTracker:
         while self._pending and t >= self._pending[0] - 0.5 * self.dt:
             self._pending.pop(0)
             self.recorder.snapshot(t, self.snapshot_points(q))
+        if self.recorder.frame_due(t):
+            self.recorder.frame(t, self.snapshot_points(q))
 
     def snapshot_points(self, q: np.ndarray) -> np.ndarray:
         """The centreline, root to tip, (n·(stations − 1) + 1, 3), global, m."""

@@ -67,7 +67,9 @@ def run(
     system, q0 = build_system(scenario, kernels)
     options = integrator_options(scenario, system, q0)
     n_steps = math.ceil(scenario.solver.t_end / scenario.solver.dt - 1e-9)
-    recorder = Recorder(stream_directory)
+    recorder = Recorder(
+        stream_directory, frame_interval=scenario.output.frame_interval, dt=scenario.solver.dt
+    )
     tracker = OutputTracker(
         system=system,
         recorder=recorder,

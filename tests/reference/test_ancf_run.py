@@ -67,6 +67,11 @@ def test_results_use_the_shared_format(damped, tmp_path):
     assert damped.kinetic_energy[0] == 0.0
     stations = damped.scenario.output.stations
     assert damped.snapshots.shape == (3, 4 * (stations - 1) + 1, 3)
+    # animation frames every output.frame_interval (1 s), the same centreline as a snapshot
+    interval = damped.scenario.output.frame_interval
+    np.testing.assert_allclose(damped.frame_times, np.arange(0.0, 12.0 + interval / 2, interval))
+    assert damped.frames.shape == (len(damped.frame_times), *damped.snapshots.shape[1:])
+    np.testing.assert_array_equal(damped.frames[damped.frame_times == 6.0][0], damped.snapshots[1])
     # the contactor's centre lies beyond the tip, c = h/2 along the tip tangent
     tip = damped.snapshots[0][-1]
     assert np.linalg.norm(damped.contactor_position[0] - tip) == pytest.approx(

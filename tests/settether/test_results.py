@@ -137,3 +137,26 @@ def test_a_row_interrupted_mid_record_is_dropped():
     rec._rows["time"].append(2.0)  # the interrupt landed after the first history of row 3
     result = _result(rec)
     assert len(result.time) == 2 and result.states.shape == (2, 4)
+
+
+def test_frames_are_taken_at_the_first_step_within_half_a_step_of_each_interval(tmp_path):
+    """Frames every 0.5 s from steps of 0.2 s: at 0, 0.4 (within 0.1 of 0.5), 1.0, 1.4, 2.0."""
+    rec = Recorder(frame_interval=0.5, dt=0.2)
+    for k in range(11):
+        t = 0.2 * k
+        if rec.frame_due(t):
+            rec.frame(t, np.full((4, 3), t))
+        _record(rec, t)
+    result = _result(rec)
+    np.testing.assert_allclose(result.frame_times, [0.0, 0.4, 1.0, 1.4, 2.0])
+    assert result.frames.shape == (5, 4, 3)
+    np.testing.assert_array_equal(result.frames[:, 0, 0], result.frame_times)
+    back = load_result(result.save(tmp_path))
+    np.testing.assert_array_equal(back.frame_times, result.frame_times)
+    np.testing.assert_array_equal(back.frames, result.frames)
+
+
+def test_no_frames_without_an_interval():
+    rec = Recorder()
+    assert not rec.frame_due(0.0)
+    assert _result(rec).frames.shape == (0, 0, 3)
