@@ -28,7 +28,16 @@ from settether.progress import format_duration
 from settether.reproduce import Finding, findings_markdown, table_markdown
 from settether.results import RunResult, software_versions
 
-__all__ = ["DPI", "FIGURES", "MAX_FIGURE_BYTES", "PAGE", "PAPER_SAYS", "git_commit", "write_record"]
+__all__ = [
+    "DPI",
+    "FIGURES",
+    "MAX_FIGURE_BYTES",
+    "PAGE",
+    "PAPER_SAYS",
+    "git_commit",
+    "provenance",
+    "write_record",
+]
 
 #: the page, in the record folder
 PAGE = "reproduction.md"
@@ -54,6 +63,18 @@ PAPER_SAYS = {
     "omega1": "§5, no figure (L = 30 m, ω = 1 rad/s): the tether takes the shape of its third "
     "mode and becomes unstable.",
 }
+
+
+def provenance(directory: str | Path) -> dict[str, str]:
+    """What produces a record into ``directory``, taken before its runs start: the commit
+    (:func:`git_commit`, the record's own files excepted), the software versions and the UTC
+    start time."""
+    directory = Path(directory)
+    return {
+        "commit": git_commit(exclude=(directory / PAGE, directory / FIGURES)),
+        "started": f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC",
+        **software_versions(),
+    }
 
 
 def git_commit(exclude: Sequence[Path] = ()) -> str:
@@ -135,18 +156,20 @@ def write_record(
     overrides: Sequence[str],
     long: bool,
     seconds: float,
+    origin: Mapping[str, str] | None = None,
 ) -> Path:
     """Write the page and its figures into ``directory`` (module docstring); returns the page.
 
     ``figures``, ``findings``, ``table`` and ``runs`` are what
     :func:`settether.reproduce.reproduce` computed into ``out`` in ``seconds`` (s) with
-    ``workers``, ``overrides`` and ``long``, named on the page so that it can be regenerated.
+    ``workers``, ``overrides`` and ``long``, named on the page so that it can be regenerated;
+    ``origin``: the :func:`provenance` taken when that started (default: now).
     """
     directory = Path(directory)
     page, folder = directory / PAGE, directory / FIGURES
-    commit = git_commit(exclude=(page, folder))
+    origin = dict(origin if origin is not None else provenance(directory))
+    commit, started = origin.pop("commit"), origin.pop("started")
     folder.mkdir(parents=True, exist_ok=True)
-    versions = software_versions()
     run_seconds = sum(r.wall_seconds for r in runs.values())
     parts = [
         "# The paper's §5, reproduced\n",
@@ -164,12 +187,12 @@ def write_record(
     parts += [
         "## Provenance\n",
         f"- commit: `{commit}`",
-        f"- generated: {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, in "
+        f"- started {started}, took "
         f"{format_duration(seconds)} ({seconds:.0f} s wall, {workers} worker"
         f"{'s' if workers != 1 else ''}); the runs themselves took {run_seconds:.0f} s of wall "
         "time in all (a run already completed in the output folder is reused, with the time "
         "it took then)",
-        "- software: " + ", ".join(f"{k} {v}" for k, v in versions.items()) + "\n",
+        "- software: " + ", ".join(f"{k} {v}" for k, v in origin.items()) + "\n",
         "## The runs\n",
         _runs_table(runs),
     ]

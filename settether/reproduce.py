@@ -365,6 +365,10 @@ def reproduce(
     (:mod:`settether.record`). Returns the written files by name.
     """
     started = time.perf_counter()
+    if record is not None:  # the code that computes the record, before it runs
+        from settether.record import provenance, write_record
+
+        origin = provenance(record)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = dict(FIGURE_8_CASES)
@@ -397,11 +401,9 @@ def reproduce(
         _write_table(rows, out)
         written["table1"] = out / "table1.md"
     if record is not None:
-        from settether.record import write_record
-
         written["record"] = write_record(
             record, figures=figures, findings=items, table=rows, runs=results, out=out,
-            workers=workers, overrides=overrides, long=long,
+            workers=workers, overrides=overrides, long=long, origin=origin,
             seconds=time.perf_counter() - started,
         )  # fmt: skip
     return written
