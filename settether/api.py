@@ -10,6 +10,8 @@
     result.summary()["contactor_max_abs"]
     for row in api.modes(scenario):                        # linear frequencies vs analytic
         print(row.kind, row.index, row.omega, row.omega_analytic)
+    api.animate("runs/quick-20s")                          # runs/quick-20s/animation.gif
+    api.export("runs/quick-20s")                           # runs/quick-20s/vtk/run.pvd
 
 Both models are reachable: ``model="ffrf"`` (the natural-coordinate substructures, default) or
 ``model="ancf"`` (the independent reference); ``None`` takes the scenario's ``model`` field.
@@ -29,7 +31,9 @@ from settether.scenario import Scenario, builtin_names, load_scenario, with_over
 
 __all__ = [
     "ModeRow",
+    "animate",
     "builtin_names",
+    "export",
     "for_modes",
     "load",
     "load_result",
@@ -39,6 +43,9 @@ __all__ = [
     "save_plots",
     "select_model",
 ]
+
+#: a run: its result, or the folder (or results.npz) it was saved in
+RunLike = RunResult | str | Path
 
 #: modes listed per kind by :func:`modes`
 MODES_PER_KIND = {"bending-x": 6, "bending-z": 6, "torsion": 2, "axial": 2}
@@ -153,3 +160,35 @@ def modes_document(scenario: Scenario, *, model: str | None = None) -> dict[str,
             for r in modes(scenario)
         ],
     }
+
+
+def _result(run: RunLike) -> RunResult:
+    from settether.frames import load_run
+
+    return run if isinstance(run, RunResult) else load_run(run)
+
+
+def _default_out(run: RunLike, name: str) -> Path:
+    if isinstance(run, RunResult):
+        raise ValueError(f"give out= for a run held in memory (default: RUN_DIR/{name})")
+    return Path(run) / name
+
+
+def animate(
+    run: RunLike, out: str | Path | None = None, *, fps: int = 15, duration: float | None = None
+) -> Path:
+    """Animate a run (:mod:`settether.animate`) into ``out`` (default ``RUN_DIR/animation.gif``;
+    ``.mp4`` needs ffmpeg); returns the file."""
+    from settether.animate import animate as draw
+
+    out = _default_out(run, "animation.gif") if out is None else out
+    return draw(_result(run), out, fps=fps, duration=duration)
+
+
+def export(run: RunLike, out: str | Path | None = None, *, format: str = "vtk") -> Path:
+    """Export a run as a ParaView time series (:mod:`settether.export`) into the folder ``out``
+    (default ``RUN_DIR/vtk``); returns the ``.pvd`` file."""
+    from settether.export import export as write
+
+    out = _default_out(run, format) if out is None else out
+    return write(_result(run), out, format=format)

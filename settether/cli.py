@@ -12,6 +12,8 @@
                     [--set key=value ...] [--out DIR] [--workers N | --scheduler ADDRESS]
     settether reproduce [--out DIR] [--workers N | --scheduler ADDRESS] [--short]
                         [--record DIR] [--set key=value ...]
+    settether animate RUN_DIR [--out FILE] [--fps N] [--duration S]
+    settether export RUN_DIR --format vtk [--out DIR]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -28,6 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from settether import api
+from settether.frames import RunDataError
 from settether.progress import ProgressBar, format_duration
 from settether.scenario import Scenario, ScenarioError, load_scenario
 
@@ -147,6 +150,24 @@ def _parser() -> argparse.ArgumentParser:
         "--set", dest="overrides", action="extend", nargs="+", default=[],
         metavar="KEY=VALUE", help="override fields of every case, e.g. solver.t_end=100",
     )  # fmt: skip
+
+    animate = commands.add_parser(
+        "animate", help="an animation of a run's tether and contactor (GIF, or MP4 with ffmpeg)"
+    )
+    animate.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run's output folder")
+    animate.add_argument(
+        "--out", type=Path, help="the file, .gif or .mp4 (default: RUN_DIR/animation.gif)"
+    )
+    animate.add_argument("--fps", type=_positive_int, default=15, help="frames per second")
+    animate.add_argument(
+        "--duration", type=float, help="length of the animation, s (default: every stored "
+        "frame at --fps, up to 20 s)",
+    )  # fmt: skip
+
+    export = commands.add_parser("export", help="a run as a ParaView time series (.pvd, .vtp)")
+    export.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run's output folder")
+    export.add_argument("--format", choices=("vtk",), required=True)
+    export.add_argument("--out", type=Path, help="output folder (default: RUN_DIR/vtk)")
     return parser
 
 
@@ -326,6 +347,39 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _output_file(out: Path) -> Path:
+    """``out``, a file that can be written (its folder created), or a :class:`UsageError`."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with open(out, "ab"):
+            pass
+    except OSError as error:
+        raise UsageError(f"--out {str(out)!r} cannot be written: {error}") from error
+    return out
+
+
+def _animate(args: argparse.Namespace) -> int:
+    import time
+
+    out = _output_file(args.out if args.out is not None else args.run_dir / "animation.gif")
+    started = time.perf_counter()
+    api.animate(args.run_dir, out, fps=args.fps, duration=args.duration)
+    seconds = time.perf_counter() - started
+    print(f"settether: wrote {out} in {seconds:.1f} s", file=sys.stderr)
+    return EXIT_OK
+
+
+def _export(args: argparse.Namespace) -> int:
+    import time
+
+    out = _output_directory(args.out if args.out is not None else args.run_dir / args.format)
+    started = time.perf_counter()
+    pvd = api.export(args.run_dir, out, format=args.format)
+    seconds = time.perf_counter() - started
+    print(f"settether: wrote {pvd} in {seconds:.1f} s", file=sys.stderr)
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     parser = _parser()
@@ -338,13 +392,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         "verify": _verify,
         "sweep": _sweep,
         "reproduce": _reproduce,
+        "animate": _animate,
+        "export": _export,
     }
     try:
         return command[args.command](args)
     except ScenarioError as error:
         print(f"settether: invalid scenario: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except UsageError as error:
+    except (UsageError, RunDataError) as error:
         print(f"settether: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
