@@ -138,3 +138,9 @@ def test_a_run_without_frames_says_how_to_store_them(quick_run):
     )  # fmt: skip
     with pytest.raises(RunDataError, match="output.frame_interval"):
         run_frames(bare)
+
+
+def test_an_mp4_without_ffmpeg_is_refused_by_name(quick_run, tmp_path, monkeypatch):
+    monkeypatch.setattr("settether.animate.shutil.which", lambda name: None)
+    with pytest.raises(RunDataError, match="ffmpeg on the PATH"):
+        animate(quick_run[0], tmp_path / "a.mp4")
