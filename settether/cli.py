@@ -361,9 +361,16 @@ def _output_file(out: Path) -> Path:
 def _animate(args: argparse.Namespace) -> int:
     import time
 
-    out = _output_file(args.out if args.out is not None else args.run_dir / "animation.gif")
+    out = args.out if args.out is not None else args.run_dir / "animation.gif"
+    existed = out.exists()
+    _output_file(out)
     started = time.perf_counter()
-    api.animate(args.run_dir, out, fps=args.fps, duration=args.duration)
+    try:
+        api.animate(args.run_dir, out, fps=args.fps, duration=args.duration)
+    except BaseException:
+        if not existed:  # leave no empty file behind
+            out.unlink(missing_ok=True)
+        raise
     seconds = time.perf_counter() - started
     print(f"settether: wrote {out} in {seconds:.1f} s", file=sys.stderr)
     return EXIT_OK

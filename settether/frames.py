@@ -22,7 +22,8 @@ __all__ = ["Frames", "RunDataError", "load_run", "run_frames"]
 
 
 class RunDataError(ValueError):
-    """A run folder without results, or a run without the frames asked of it."""
+    """Input an animation or an export cannot use: a folder without results, a run without
+    frames, an unsupported file type or setting (the command line exits with status 2)."""
 
 
 @dataclass(frozen=True, kw_only=True)

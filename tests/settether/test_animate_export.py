@@ -128,6 +128,7 @@ def test_bad_input_is_refused_with_exit_status_2(quick_run, tmp_path, capsys, ar
     }
     assert cli.main([a.format(**names) for a in arguments]) == cli.EXIT_USAGE
     assert message in capsys.readouterr().err
+    assert not [*tmp_path.rglob("*.gif"), *tmp_path.rglob("*.txt")]  # no empty file left
 
 
 def test_a_run_without_frames_says_how_to_store_them(quick_run):
