@@ -5,8 +5,8 @@ and then writes, through :func:`write_record`:
 
 - ``docs/reproduction.md``: which commit and which software versions produced it, how long it
   took, the runs (scenario, n, ω, damping law, how each ended), Table I (analytic, FFRF, ANCF
-  and the errors), Figs. 7–10 and the ω = 1 rad/s shapes, each beside one line on what the
-  paper's figure shows, and the findings table (one column per field of
+  and the errors), Figs. 7–10, the twist and the ω = 1 rad/s shapes, each beside one line on
+  what the paper's figure shows, and the findings table (one column per field of
   :class:`~settether.reproduce.Finding`);
 - ``docs/reproduction/*.png``: the figures, each at the highest resolution (up to
   :data:`DPI`) that keeps it under :data:`MAX_FIGURE_BYTES`.
@@ -56,6 +56,9 @@ PAPER_SAYS = {
     "all stay bounded, under ≈ 8 m in X and ≈ 10 m in Z, and the linear n = 1 has no Y motion; "
     "at 0.1 rad/s the linear n = 1 grows until Newton fails near 14 m, n = 6 stays slightly "
     "below n = 3.",
+    "twist": "§5, no figure (L = 30 m, n = 6, ω = 0.1 rad/s): the rotation of the last "
+    "section relative to the first peaks at 0.91° during the start-up, then vibrates by about "
+    "0.6° about a stable twisted position.",
     "fig9": "Fig. 9 (L = 100 m, n = 15, ω = 0.4 rad/s): the contactor's X–Z path, a quarter "
     "circle that turns random until the integration stops near 450 s.",
     "fig10": "Fig. 10 (same run): the tether's X–Y shape at t = 375 s, the fourth mode shape, "

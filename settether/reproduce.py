@@ -15,6 +15,7 @@ into ``DIR`` (default ``runs/reproduce``):
 - ``fig9.png``, ``fig10.png``: L = 100 m, n = 15, ω = 0.4 rad/s: the contactor's X–Z path and
   the tether's X–Y shapes;
 - ``omega1.png``: L = 30 m at ω = 1 rad/s: the tether's shapes;
+- ``twist.png``: the twist of the last section relative to the first, n = 6 at ω = 0.1 rad/s;
 - ``findings.json``, ``findings.md``: each finding of the paper (its words, its number) next to
   the value measured here and whether it holds. The paper's findings come from one model at a
   modest resolution; they are hypotheses to test, not targets (MODEL.md §6): a finding that
@@ -40,7 +41,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from settether import api, study
-from settether.plots import contactor_xz, tether_snapshots
+from settether.plots import contactor_xz, tether_snapshots, twist_history
 from settether.results import RunResult, json_ready, load_result
 
 __all__ = [
@@ -57,6 +58,7 @@ __all__ = [
     "reproduce",
     "table_markdown",
     "table_one",
+    "twist_start_up",
 ]
 
 #: Fig. 8: (ω label, n) → built-in scenario (L = 30 m, 10 s ramp, 1500 s)
@@ -152,6 +154,14 @@ def figure_10(result: RunResult) -> Figure:
 def omega_one_shapes(result: RunResult) -> Figure:
     """§5, L = 30 m at ω = 1 rad/s: the tether's shapes at the snapshot times."""
     return tether_snapshots(result, f"§5, the 1 rad/s case: tether shape, {_label(result)}")
+
+
+def twist_start_up(result: RunResult) -> Figure:
+    """§5, no figure: the twist of the last section relative to the first (the paper: 0.91° at
+    most during the start-up, then a ≈ 0.6° vibration about a stable twisted position)."""
+    fig = twist_history(result)
+    fig.axes[0].set_title(f"§5: twist, last vs first section, {_label(result)}")
+    return fig
 
 
 def _label(result: RunResult) -> str:
@@ -382,7 +392,11 @@ def reproduce(
     fig8 = {key: r for key, r in results.items() if isinstance(key, tuple)}
     extra = {key: r for key, r in results.items() if isinstance(key, str)}
     written: dict[str, Path] = {}
-    figures = {"fig7": figure_7(fig8[("super", 6)]), "fig8": figure_8(fig8)}
+    figures = {
+        "fig7": figure_7(fig8[("super", 6)]),
+        "fig8": figure_8(fig8),
+        "twist": twist_start_up(fig8[("super", 6)]),
+    }
     if long:
         figures.update(
             fig9=figure_9(extra["fig9"]),

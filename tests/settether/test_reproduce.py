@@ -79,7 +79,7 @@ def test_a_short_reproduction_writes_every_figure_and_the_findings(tmp_path, cap
     out = tmp_path / "reproduce"
     status = cli.main(["reproduce", "--out", str(out), "--short", "--set", "solver.t_end=1.0"])
     assert status == 0
-    for name in ("fig7.png", "fig8.png", "findings.md", "findings.json", "table1.md"):
+    for name in ("fig7.png", "fig8.png", "twist.png", "findings.md", "findings.json", "table1.md"):
         assert (out / name).stat().st_size > 0
     names = {f["name"] for f in json.loads((out / "findings.json").read_text())}
     assert {"sub-bounded", "super-n1-grows", "super-n6-bounded", "super-n6-twist"} <= names
