@@ -13,6 +13,8 @@
     for row in api.damped_modes(scenario):                 # with the damping law
         print(row.kind, row.index, row.damping_ratio, row.omega_damped)
     stable = api.stability(scenario, omegas=[0.02, 0.1])   # StabilityResult: σ per spin rate
+    api.animate("runs/quick-20s")                          # runs/quick-20s/animation.gif
+    api.export("runs/quick-20s")                           # runs/quick-20s/vtk/run.pvd
 
 Both models are reachable: ``model="ffrf"`` (the natural-coordinate substructures, default) or
 ``model="ancf"`` (the independent reference); ``None`` takes the scenario's ``model`` field.
@@ -36,9 +38,11 @@ from settether.scenario import Scenario, builtin_names, load_scenario, with_over
 __all__ = [
     "DampedModeRow",
     "ModeRow",
+    "animate",
     "builtin_names",
     "damped_modes",
     "damped_modes_document",
+    "export",
     "for_modes",
     "load",
     "load_result",
@@ -50,6 +54,9 @@ __all__ = [
     "stability",
     "whirl",
 ]
+
+#: a run: its result, or the folder (or results.npz) it was saved in
+RunLike = RunResult | str | Path
 
 #: modes listed per kind by :func:`modes`
 MODES_PER_KIND = {"bending-x": 6, "bending-z": 6, "torsion": 2, "axial": 2}
@@ -331,3 +338,35 @@ def stability(
         label = f"{scenario.model}, damping {scenario.damping.law}"
         figures.save_figures(result, out, critical=critical, label=label)
     return result
+
+
+def _result(run: RunLike) -> RunResult:
+    from settether.frames import load_run
+
+    return run if isinstance(run, RunResult) else load_run(run)
+
+
+def _default_out(run: RunLike, name: str) -> Path:
+    if isinstance(run, RunResult):
+        raise ValueError(f"give out= for a run held in memory (default: RUN_DIR/{name})")
+    return Path(run) / name
+
+
+def animate(
+    run: RunLike, out: str | Path | None = None, *, fps: int = 15, duration: float | None = None
+) -> Path:
+    """Animate a run (:mod:`settether.animate`) into ``out`` (default ``RUN_DIR/animation.gif``;
+    ``.mp4`` needs ffmpeg); returns the file."""
+    from settether.animate import animate as draw
+
+    out = _default_out(run, "animation.gif") if out is None else out
+    return draw(_result(run), out, fps=fps, duration=duration)
+
+
+def export(run: RunLike, out: str | Path | None = None, *, format: str = "vtk") -> Path:
+    """Export a run as a ParaView time series (:mod:`settether.export`) into the folder ``out``
+    (default ``RUN_DIR/vtk``); returns the ``.pvd`` file."""
+    from settether.export import export as write
+
+    out = _default_out(run, format) if out is None else out
+    return write(_result(run), out, format=format)

@@ -11,9 +11,11 @@
     settether sweep [SCENARIO] --grid key=v1,v2,... [--grid ...] [--model ffrf|ancf]
                     [--set key=value ...] [--out DIR] [--workers N | --scheduler ADDRESS]
     settether reproduce [--out DIR] [--workers N | --scheduler ADDRESS] [--short]
-                        [--set key=value ...]
+                        [--record DIR] [--set key=value ...]
     settether stability [SCENARIO] [--model ffrf|ancf] [--omega START:STOP:COUNT | W1,W2,...]
                         [--json] [--out DIR] [--set key=value ...]
+    settether animate RUN_DIR [--out FILE] [--fps N] [--duration S]
+    settether export RUN_DIR --format vtk [--out DIR]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -35,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from settether import api, run_folder
+from settether.frames import RunDataError
 from settether.progress import ProgressBar, format_duration
 from settether.results import ResultsError
 from settether.scenario import Scenario, ScenarioError, load_scenario
@@ -176,6 +179,11 @@ def _parser() -> argparse.ArgumentParser:
         "--short", action="store_true", help="Table I and Figs. 7-8 only (no L = 100 m, ω = 1)"
     )
     reproduce.add_argument(
+        "--record", type=Path, metavar="DIR",
+        help="also write the reproduction record DIR/reproduction.md and its figures "
+        "(settether.record), e.g. docs",
+    )  # fmt: skip
+    reproduce.add_argument(
         "--set", dest="overrides", action="extend", nargs="+", default=[],
         metavar="KEY=VALUE", help="override fields of every case, e.g. solver.t_end=100",
     )  # fmt: skip
@@ -192,6 +200,24 @@ def _parser() -> argparse.ArgumentParser:
     stability.add_argument(
         "--out", type=Path, help="write stability.json, campbell.png, stability.png there"
     )
+
+    animate = commands.add_parser(
+        "animate", help="an animation of a run's tether and contactor (GIF, or MP4 with ffmpeg)"
+    )
+    animate.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run's output folder")
+    animate.add_argument(
+        "--out", type=Path, help="the file, .gif or .mp4 (default: RUN_DIR/animation.gif)"
+    )
+    animate.add_argument("--fps", type=_positive_int, default=15, help="frames per second")
+    animate.add_argument(
+        "--duration", type=float, help="length of the animation, s (default: every stored "
+        "frame at --fps, up to 20 s)",
+    )  # fmt: skip
+
+    export = commands.add_parser("export", help="a run as a ParaView time series (.pvd, .vtp)")
+    export.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run's output folder")
+    export.add_argument("--format", choices=("vtk",), required=True)
+    export.add_argument("--out", type=Path, help="output folder (default: RUN_DIR/vtk)")
     return parser
 
 
@@ -382,12 +408,14 @@ def _reproduce(args: argparse.Namespace) -> int:
     from settether import reproduce
 
     _output_directory(args.out)
+    if args.record is not None:
+        _output_directory(args.record)
     print(f"settether: reproducing the paper's cases -> {args.out}", file=sys.stderr)
     client = _dask_client(args.scheduler)
     try:
         written = reproduce.reproduce(
             args.out, workers=args.workers, client=client, overrides=args.overrides,
-            long=not args.short, on_done=_report_run,
+            long=not args.short, on_done=_report_run, record=args.record,
         )  # fmt: skip
     finally:
         if client is not None:
@@ -449,6 +477,46 @@ def _stability(args: argparse.Namespace) -> int:
     return EXIT_OK if not (result.failures or result.interrupted) else EXIT_RUN_NOT_COMPLETED
 
 
+def _output_file(out: Path) -> Path:
+    """``out``, a file that can be written (its folder created), or a :class:`UsageError`."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with open(out, "ab"):
+            pass
+    except OSError as error:
+        raise UsageError(f"--out {str(out)!r} cannot be written: {error}") from error
+    return out
+
+
+def _animate(args: argparse.Namespace) -> int:
+    import time
+
+    out = args.out if args.out is not None else args.run_dir / "animation.gif"
+    existed = out.exists()
+    _output_file(out)
+    started = time.perf_counter()
+    try:
+        api.animate(args.run_dir, out, fps=args.fps, duration=args.duration)
+    except BaseException:
+        if not existed:  # leave no empty file behind
+            out.unlink(missing_ok=True)
+        raise
+    seconds = time.perf_counter() - started
+    print(f"settether: wrote {out} in {seconds:.1f} s", file=sys.stderr)
+    return EXIT_OK
+
+
+def _export(args: argparse.Namespace) -> int:
+    import time
+
+    out = _output_directory(args.out if args.out is not None else args.run_dir / args.format)
+    started = time.perf_counter()
+    pvd = api.export(args.run_dir, out, format=args.format)
+    seconds = time.perf_counter() - started
+    print(f"settether: wrote {pvd} in {seconds:.1f} s", file=sys.stderr)
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     parser = _parser()
@@ -462,13 +530,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         "sweep": _sweep,
         "reproduce": _reproduce,
         "stability": _stability,
+        "animate": _animate,
+        "export": _export,
     }
     try:
         return command[args.command](args)
     except ScenarioError as error:
         print(f"settether: invalid scenario: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except (UsageError, ResultsError) as error:
+    except (UsageError, ResultsError, RunDataError) as error:
         print(f"settether: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -15,12 +15,15 @@ into ``DIR`` (default ``runs/reproduce``):
 - ``fig9.png``, ``fig10.png``: L = 100 m, n = 15, ω = 0.4 rad/s: the contactor's X–Z path and
   the tether's X–Y shapes;
 - ``omega1.png``: L = 30 m at ω = 1 rad/s: the tether's shapes;
+- ``twist.png``: the twist of the last section relative to the first, n = 6 at ω = 0.1 rad/s;
 - ``findings.json``, ``findings.md``: each finding of the paper (its words, its number) next to
   the value measured here and whether it holds. The paper's findings come from one model at a
   modest resolution; they are hypotheses to test, not targets (MODEL.md §6): a finding that
   does not hold is a result, and the command still succeeds.
 
 Every run lives in ``DIR/runs/<case>-<hash>/`` with its own results, summary and plots.
+``--record docs`` also writes the committed record ``docs/reproduction.md`` with its figures
+(:mod:`settether.record`).
 """
 
 from __future__ import annotations
@@ -28,8 +31,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +41,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from settether import api, study
-from settether.plots import contactor_xz, tether_snapshots
+from settether.plots import contactor_xz, tether_snapshots, twist_history
 from settether.results import RunResult, json_ready, load_result
 
 __all__ = [
@@ -49,9 +53,12 @@ __all__ = [
     "figure_8",
     "figure_9",
     "figure_10",
+    "findings_markdown",
     "omega_one_shapes",
     "reproduce",
+    "table_markdown",
     "table_one",
+    "twist_start_up",
 ]
 
 #: Fig. 8: (ω label, n) → built-in scenario (L = 30 m, 10 s ramp, 1500 s)
@@ -147,6 +154,14 @@ def figure_10(result: RunResult) -> Figure:
 def omega_one_shapes(result: RunResult) -> Figure:
     """§5, L = 30 m at ω = 1 rad/s: the tether's shapes at the snapshot times."""
     return tether_snapshots(result, f"§5, the 1 rad/s case: tether shape, {_label(result)}")
+
+
+def twist_start_up(result: RunResult) -> Figure:
+    """§5, no figure: the twist of the last section relative to the first (the paper: 0.91° at
+    most during the start-up, then a ≈ 0.6° vibration about a stable twisted position)."""
+    fig = twist_history(result)
+    fig.axes[0].set_title(f"§5: twist, last vs first section, {_label(result)}")
+    return fig
 
 
 def _label(result: RunResult) -> str:
@@ -276,11 +291,8 @@ def findings(
     return out
 
 
-def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
-    with (out / "table1.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+def table_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """Table I (the rows of :func:`table_one`) as a Markdown table."""
     lines = [
         "| L (m) | mode | analytic (rad/s) | FFRF (rad/s) | error | ANCF (rad/s) | error |",
         "|---|---|---|---|---|---|---|",
@@ -290,18 +302,58 @@ def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
         f"| {r['ffrf_error']:+.2e} | {r['ancf']:.6g} | {r['ancf_error']:+.2e} |"
         for r in rows
     ]
-    (out / "table1.md").write_text("\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
+
+
+def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
+    with (out / "table1.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    (out / "table1.md").write_text(table_markdown(rows))
+
+
+#: column headings of the findings table by :class:`Finding` field (others: the field's name)
+FINDING_HEADINGS = {
+    "name": "finding",
+    "paper": "the paper",
+    "measured": "measured here",
+    "value": "value",
+    "holds": "holds",
+}
+
+
+def _cell(value: Any) -> str:
+    """One table cell: numbers to 4 significant digits, lists joined, None as a dash."""
+    if isinstance(value, bool):
+        return "yes" if value else "**no**"
+    if isinstance(value, int | float):
+        return f"{value:.4g}"
+    if isinstance(value, list | tuple):
+        return ", ".join(_cell(v) for v in value)
+    if isinstance(value, dict):
+        return "; ".join(f"{k}: {_cell(v)}" for k, v in value.items())
+    if value is None:
+        return "—"
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def findings_markdown(items: Sequence[Finding]) -> str:
+    """The findings as a Markdown table, one column per field of the findings' class
+    (:class:`Finding`: a field added there appears here without change)."""
+    names = [f.name for f in fields(items[0] if items else Finding)]
+    lines = [
+        "| " + " | ".join(FINDING_HEADINGS.get(n, n.replace("_", " ")) for n in names) + " |",
+        "|" + "---|" * len(names),
+    ]
+    lines += ["| " + " | ".join(_cell(getattr(f, n)) for n in names) + " |" for f in items]
+    return "\n".join(lines) + "\n"
 
 
 def _write_findings(items: list[Finding], out: Path) -> None:
     document = json_ready([asdict(f) for f in items])
     (out / "findings.json").write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
-    lines = ["| finding | the paper | measured here | value | holds |", "|---|---|---|---|---|"]
-    for f in items:
-        value = f.value if isinstance(f.value, list) else [f.value]
-        shown = ", ".join(f"{v:.4g}" for v in value)
-        lines.append(f"| {f.name} | {f.paper} | {f.measured} | {shown} | {f.holds} |")
-    (out / "findings.md").write_text("\n".join(lines) + "\n")
+    (out / "findings.md").write_text(findings_markdown(items))
 
 
 def reproduce(
@@ -313,13 +365,20 @@ def reproduce(
     long: bool = True,
     table: bool = True,
     on_done: Callable[[dict[str, Any]], None] | None = None,
+    record: str | Path | None = None,
 ) -> dict[str, Path]:
     """Run the paper's cases and write the table, figures and findings (module docstring).
 
     ``overrides`` (``key=value``) apply to every case (e.g. a shorter ``solver.t_end`` for a
     trial); ``long=False`` leaves out Figs. 9–10 and the ω = 1 rad/s case; ``table=False``
-    leaves out Table I. Returns the written files by name.
+    leaves out Table I; ``record``: a folder (``docs``) that also gets the reproduction record
+    (:mod:`settether.record`). Returns the written files by name.
     """
+    started = time.perf_counter()
+    if record is not None:  # the code that computes the record, before it runs
+        from settether.record import provenance, write_record
+
+        origin = provenance(record)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = dict(FIGURE_8_CASES)
@@ -333,7 +392,11 @@ def reproduce(
     fig8 = {key: r for key, r in results.items() if isinstance(key, tuple)}
     extra = {key: r for key, r in results.items() if isinstance(key, str)}
     written: dict[str, Path] = {}
-    figures = {"fig7": figure_7(fig8[("super", 6)]), "fig8": figure_8(fig8)}
+    figures = {
+        "fig7": figure_7(fig8[("super", 6)]),
+        "fig8": figure_8(fig8),
+        "twist": twist_start_up(fig8[("super", 6)]),
+    }
     if long:
         figures.update(
             fig9=figure_9(extra["fig9"]),
@@ -344,9 +407,17 @@ def reproduce(
         path = out / f"{name}.png"
         fig.savefig(path, dpi=120)
         written[name] = path
-    _write_findings(findings(fig8, extra), out)
+    items = findings(fig8, extra)
+    _write_findings(items, out)
     written["findings"] = out / "findings.md"
-    if table:
-        _write_table(table_one(overrides), out)
+    rows = table_one(overrides) if table else None
+    if rows is not None:
+        _write_table(rows, out)
         written["table1"] = out / "table1.md"
+    if record is not None:
+        written["record"] = write_record(
+            record, figures=figures, findings=items, table=rows, runs=results, out=out,
+            workers=workers, overrides=overrides, long=long, origin=origin,
+            seconds=time.perf_counter() - started,
+        )  # fmt: skip
     return written
