@@ -14,6 +14,7 @@
                         [--set key=value ...]
     settether stability [SCENARIO] [--model ffrf|ancf] [--omega START:STOP:COUNT | W1,W2,...]
                         [--json] [--out DIR] [--set key=value ...]
+    settether stability --record DIR [--short] [--runs DIR]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -186,6 +187,17 @@ def _parser() -> argparse.ArgumentParser:
     stability.add_argument(
         "--out", type=Path, help="write stability.json, campbell.png, stability.png there"
     )
+    stability.add_argument(
+        "--record", type=Path, metavar="DIR",
+        help="generate DIR/stability.md and its figures (the whole answer; SCENARIO ignored)",
+    )  # fmt: skip
+    stability.add_argument(
+        "--short", action="store_true", help="with --record: spans / 20, few spin rates"
+    )
+    stability.add_argument(
+        "--runs", type=Path, default=Path("runs/stability"),
+        help="with --record: the resumable folder of its nonlinear runs",
+    )  # fmt: skip
     return parser
 
 
@@ -393,6 +405,14 @@ def _report_stability_point(found) -> None:
 
 
 def _stability(args: argparse.Namespace) -> int:
+    if args.record is not None:
+        from settether.stability.record import record
+
+        _output_directory(args.record)
+        page = record(args.record, runs=args.runs, short=args.short,
+                      log=lambda text: print(f"  {text}", file=sys.stderr))  # fmt: skip
+        print(f"settether: wrote {page}", file=sys.stderr)
+        return EXIT_OK
     scenario = api.select_model(api.load(args.scenario, args.overrides), args.model)
     if args.out is not None:
         _output_directory(args.out)

@@ -62,6 +62,13 @@ FIGURE_8_CASES = {
 LONG_CASES = {"fig9": "set100-op-n15", "omega1": "set30-omega1-n6"}
 #: Table I: tether length (m) → the scenario whose n, FE and mode counts the paper used there
 TABLE_ONE_SCENARIOS = {30.0: "set30-super-n6", 100.0: "set100-op-n15"}
+#: the page that answers the stability question (:mod:`settether.stability.record`)
+STABILITY_PAGE = "docs/stability.md"
+#: §5's drag case: set30-super-n6 with the paper's drag (F = 40e-6 N/m), compared with Fig. 8's
+DRAG_CASE = ("set30-super-n6", ("drag.enabled=true",))
+#: "two orders of magnitude less": the drag's effect counts as that when it is below the
+#: static deflection by more than 10^1.5 (the geometric midpoint of one and two orders)
+ORDERS_LESS = 10.0**1.5
 #: line style of each n in Fig. 8 (the paper's legend)
 STYLES = {1: ":", 3: "--", 6: "-"}
 
@@ -172,6 +179,16 @@ class Finding:
     value: float | list[float]
     #: True when the measurement agrees with the statement
     holds: bool
+    #: the damping law of the runs the verdict rests on ("modal" | "kelvin-voigt" | "none"):
+    #: a verdict on growth holds for that law and ζ₁ only (docs/stability.md)
+    damping_law: str = ""
+    #: ζ₁ of those runs' first global bending mode, one per run (the smaller of the two
+    #: planes' ratios of the straight, unspun linearisation, :func:`settether.api.damped_modes`)
+    zeta_1: tuple[float, ...] = ()
+    #: how the measurement is explained, where the value alone does not say it
+    explanation: str = ""
+    #: where the stability question is answered for every law, ζ₁ and time span
+    see: str = STABILITY_PAGE
 
 
 def _peak(result: RunResult, axis: int, after: float = 0.0) -> float:
@@ -209,7 +226,7 @@ def findings(
         name="sub-bounded", paper="ω = 0.02 rad/s: bounded, under ≈ 8 m in X and ≈ 10 m in Z, "
         "for n = 1, 3, 6", measured="peak |X|, |Z| for n = 1, 3, 6, m",
         value=[v for pair in peaks for v in pair],
-        holds=all(x <= 8.0 and z <= 10.0 for x, z in peaks),
+        holds=all(x <= 8.0 and z <= 10.0 for x, z in peaks), **_conditions(*sub),
     ))  # fmt: skip
     if ("sub", 1) in fig8 and ("sub", 6) in fig8:
         ranges = [float(np.ptp(fig8[("sub", n)].contactor_position[:, 1])) for n in (1, 6)]
@@ -218,6 +235,7 @@ def findings(
             "linear model (n = 1), Y motion in the nonlinear ones", measured="range of Y for "
             "n = 1 and n = 6, m", value=ranges,
             holds=ranges[0] < 1e-3 * ranges[1] and ranges[1] > 0.0,
+            **_conditions(fig8[("sub", 1)], fig8[("sub", 6)]),
         ))  # fmt: skip
     if ("super", 1) in fig8:
         growth = _radius_growth(fig8[("super", 1)])
@@ -225,7 +243,7 @@ def findings(
             name="super-n1-grows", paper="ω = 0.1 rad/s, n = 1 (linear): the displacement grows "
             "without bound (Newton fails near 14 m)",
             measured="peak radius over the last fifth / over the second fifth of the run",
-            value=growth, holds=growth > GROWTH,
+            value=growth, holds=growth > GROWTH, **_conditions(fig8[("super", 1)]),
         ))  # fmt: skip
     if ("super", 6) in fig8:
         r = fig8[("super", 6)]
@@ -233,7 +251,7 @@ def findings(
         out.append(Finding(
             name="super-n6-bounded", paper="ω = 0.1 rad/s, n = 6: bounded under ≈ 5 m (X) and "
             "≈ 3 m (Z)", measured="peak |X|, |Z|, m", value=[x, z],
-            holds=x <= 5.0 and z <= 3.0 and r.status == "completed",
+            holds=x <= 5.0 and z <= 3.0 and r.status == "completed", **_conditions(r),
         ))  # fmt: skip
         twist = np.degrees(r.twist)
         start = float(np.max(np.abs(twist[r.time <= 100.0]), initial=0.0))
@@ -245,7 +263,7 @@ def findings(
             "vibration about a stable twisted position",
             measured="peak |twist| for t ≤ 100 s; mean and half peak-to-peak for t > 100 s, deg",
             value=[start, mean, amplitude],
-            holds=abs(start - 0.91) <= 0.2 and abs(amplitude - 0.6) <= 0.2,
+            holds=abs(start - 0.91) <= 0.2 and abs(amplitude - 0.6) <= 0.2, **_conditions(r),
         ))  # fmt: skip
     if ("super", 3) in fig8 and ("super", 6) in fig8:
         r3, r6 = fig8[("super", 3)], fig8[("super", 6)]
@@ -254,7 +272,7 @@ def findings(
         out.append(Finding(
             name="super-n3-vs-n6", paper="ω = 0.1 rad/s: n = 3 slightly larger than n = 6",
             measured="peak radius √(X² + Z²) for n = 3, 6, m", value=radius,
-            holds=radius[0] > radius[1],
+            holds=radius[0] > radius[1], **_conditions(r3, r6),
         ))  # fmt: skip
     if long and "fig9" in long:
         r = long["fig9"]
@@ -262,7 +280,7 @@ def findings(
             name="l100-stops", paper="L = 100 m, ω = 0.4 rad/s: the tether takes its 4th mode "
             "shape, grows, and the integration stops near 450 s",
             measured="time reached, s (the scenario ends at its t_end)", value=r.t_reached,
-            holds=r.status == "failed" and 350.0 <= r.t_reached <= 550.0,
+            holds=r.status == "failed" and 350.0 <= r.t_reached <= 550.0, **_conditions(r),
         ))  # fmt: skip
     if long and "omega1" in long:
         r = long["omega1"]
@@ -271,9 +289,81 @@ def findings(
             name="omega1-unstable", paper="L = 30 m, ω = 1 rad/s: the tether takes its 3rd "
             "mode shape and becomes unstable",
             measured="peak radius over the last fifth / over the second fifth of the run",
-            value=growth, holds=r.status == "failed" or growth > GROWTH,
+            value=growth, holds=r.status == "failed" or growth > GROWTH, **_conditions(r),
         ))  # fmt: skip
+    if long and "drag" in long and ("super", 6) in fig8:
+        out.extend(drag_findings(fig8[("super", 6)], long["drag"]))
     return out
+
+
+_ZETA: dict[str, float] = {}
+
+
+def _conditions(*runs: RunResult) -> dict[str, Any]:
+    """``damping_law`` and ``zeta_1`` of the runs a finding rests on (:class:`Finding`)."""
+    laws, zetas = set(), []
+    for result in runs:
+        scenario = result.scenario
+        key = study.scenario_hash(scenario)
+        if key not in _ZETA:
+            rows = api.damped_modes(scenario)
+            _ZETA[key] = min(r.damping_ratio for r in rows if r.index == 1 and
+                             r.kind in ("bending-x", "bending-z"))  # fmt: skip
+        laws.add(scenario.damping.law)
+        zetas.append(_ZETA[key])
+    return {"damping_law": "/".join(sorted(laws)), "zeta_1": tuple(zetas)}
+
+
+def drag_findings(without: RunResult, with_drag: RunResult) -> list[Finding]:
+    """§5's drag findings: the static deflection qL⁴/8EI under the paper's F, the difference
+    the drag makes to the contactor (against "two orders of magnitude less" than that), and
+    whether it changes the growth; ``without``/``with_drag``: the same scenario's runs."""
+    from settether.stability.record import drag_analysis, static_deflection
+
+    force = with_drag.scenario.drag.force_per_length
+    static = static_deflection(with_drag.scenario, force)
+    end = float(min(without.time[-1], with_drag.time[-1]))
+    windows = ((0.0, 100.0), (end - 100.0, end))
+    drag = drag_analysis({"none": without, "paper": with_drag}, windows)
+    peak = drag["peak"]["paper"]
+    lines = ", ".join(f"{w:+.4f} rad/s ({a:.3g} m)" for w, a in drag["lines"]["paper"])
+    growth = [_radius_growth(without), _radius_growth(with_drag)]
+    conditions = _conditions(without, with_drag)
+    return [
+        Finding(
+            name="drag-static",
+            paper=f"the static deflection under F = {force:g} N/m would "
+            f"be ≈ 0.1 m (L = {with_drag.scenario.tether.length:g} m)",
+            measured="qL⁴/8EI in the stiff (EI_x) and the soft (EI_z) plane, m",
+            value=[static["x"], static["z"]],
+            holds=float(f"{static['x']:.1g}") == 0.1,
+        ),
+        Finding(
+            name="drag-small",
+            paper="with and without the drag the contactor differs by two "
+            "orders of magnitude less than the static deflection",
+            measured=f"max |Δ contactor| over {windows[0][0]:g}–{windows[0][1]:g} s and "
+            f"{windows[1][0]:g}–{windows[1][1]:g} s, m",
+            value=peak,
+            holds=max(peak) * ORDERS_LESS <= min(static.values()),
+            explanation=f"over the last 100 s the difference holds a forced part "
+            f"{drag['forced']['paper']:.3g} m turning with the load (the steady response, of "
+            f"the order of qL⁴/8EI) and a rest of rms {drag['residual']['paper']:.3g} m whose "
+            f"strongest co-rotating lines are {lines}: free whirls of the spinning tether "
+            "started by the load's sudden onset and left nearly undamped by the small ζ₁; "
+            f"their scaling with F and the linear modes: {STABILITY_PAGE} (the drag).",
+            **conditions,
+        ),  # fmt: skip
+        Finding(
+            name="drag-stability",
+            paper="the drag does not change the stability",
+            measured="peak radius over the last fifth / over the second fifth, without and "
+            "with the drag",
+            value=growth,
+            holds=(growth[0] > GROWTH) == (growth[1] > GROWTH),
+            **conditions,
+        ),  # fmt: skip
+    ]
 
 
 def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
@@ -323,9 +413,17 @@ def reproduce(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = dict(FIGURE_8_CASES)
+    extra_overrides: dict[Any, tuple[str, ...]] = {}
     if long:
         names.update(LONG_CASES)
-    cases = [api.load(name, list(overrides)) for name in names.values()]
+        names["drag"], extra_overrides["drag"] = DRAG_CASE
+
+    def case(key: Any, name: str):
+        extra = extra_overrides.get(key, ())
+        scenario = api.load(name, [*extra, *overrides])
+        return scenario.replace(name=f"{name}-{key}") if extra else scenario
+
+    cases = [case(key, name) for key, name in names.items()]
     rows = study.run_sweep(
         cases, out / "runs", workers=workers, client=client, plots=True, on_done=on_done
     )

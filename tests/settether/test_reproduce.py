@@ -66,6 +66,13 @@ def test_findings_hold_for_the_paper_like_runs_and_fail_otherwise():
     }
     assert all(f.holds for f in paper_like.values()), paper_like
     assert paper_like["super-n1-grows"].value > 1.0
+    # each verdict names the damping law and the ζ₁ of the runs it rests on (issue 8 item 5)
+    assert all(
+        f.damping_law == "modal" and f.see == "docs/stability.md" for f in paper_like.values()
+    )
+    assert len(paper_like["sub-bounded"].zeta_1) == 3
+    # the modal law damps the first global mode less the more substructures (n = 3 > n = 6)
+    assert paper_like["super-n3-vs-n6"].zeta_1[0] > paper_like["super-n3-vs-n6"].zeta_1[1]
     unlike = {f.name: f for f in reproduce.findings(fig8(lambda t: 4.0, lambda t: 7.0))}
     assert not unlike["super-n1-grows"].holds  # a bounded n = 1 run
     assert not unlike["super-n6-bounded"].holds  # peak X 7 m > 5 m

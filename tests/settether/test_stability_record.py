@@ -1,0 +1,88 @@
+"""settether.stability.record's analysis of runs: the drag experiment's decomposition of the
+difference a load makes (synthetic runs of known forced part, free whirl and scaling) and the
+closed-form static deflection qL⁴/8EI."""
+
+import numpy as np
+import pytest
+
+from settether import api
+from settether.results import Recorder
+from settether.stability.record import drag_analysis, static_deflection
+
+
+def _run(z_of_t, force=None, t_end=600.0):
+    """A run of set30-super-n6 (with the drag F when given) whose contactor follows z(t)."""
+    law = [] if force is None else ["drag.enabled=true", f"drag.force_per_length={force!r}"]
+    scenario = api.load("set30-super-n6", [f"solver.t_end={t_end}", *law])
+    rec = Recorder()
+    t = np.arange(0.0, t_end + 0.25, 0.5)
+    for ti, zi in zip(t, z_of_t(t), strict=True):
+        rec.record(
+            time=ti, contactor_position=[zi.real, 29.7, zi.imag], contactor_velocity=[0, 0, 0],
+            twist=0.0, kinetic_energy=0.0, elastic_energy=0.0, dissipated_energy=0.0,
+            drive_work=0.0, external_work=0.0, constraint_residual=0.0,
+        )  # fmt: skip
+    return rec.result(
+        scenario=scenario, model="ffrf", status="completed", message="", t_reached=t[-1],
+        steps=len(t) - 1, wall_seconds=0.0, statistics={},
+    )  # fmt: skip
+
+
+def test_static_deflection_is_q_l4_over_8_ei_per_plane():
+    scenario = api.load("set30-super-n6")
+    found = static_deflection(scenario, 40e-6)
+    # Euler–Bernoulli cantilever under a uniform load: w(L) = qL⁴/(8EI), EI = 38 and 21 N·m²
+    assert found["x"] == pytest.approx(40e-6 * 30.0**4 / (8 * 38.0), rel=1e-14)
+    assert found["z"] == pytest.approx(40e-6 * 30.0**4 / (8 * 21.0), rel=1e-14)
+    assert round(found["x"], 1) == 0.1  # the paper's "≈ 0.1 m"
+
+
+def test_drag_analysis_separates_the_forced_part_from_a_free_whirl_and_finds_the_scaling():
+    """Δ = F·(c + a e^{iωt} e^{−iθ(t)}): a steady inertial offset c per unit F and a free whirl
+    at co-rotating frequency ω; linear in F (p = 1) or F-independent (p = 0)."""
+    omega, spin = 0.1317, api.load("set30-super-n6").spin
+    theta = np.vectorize(spin.angle)
+
+    def base(t):
+        return 4.0 * np.exp(-0.1j * t)
+
+    def linear(force):
+        return lambda t: base(t) + force * (3000.0 + 2500.0 * np.exp(1j * (omega * t - theta(t))))
+
+    runs = {"none": _run(base)}
+    runs.update({tag: _run(linear(F), F) for tag, F in (("half", 20e-6), ("paper", 40e-6))})
+    found = drag_analysis(runs)
+    assert found["scaling"] == pytest.approx([1.0, 1.0], abs=1e-9)
+    assert found["forced"]["paper"] == pytest.approx(40e-6 * 3000.0, rel=2e-3)
+    assert found["residual"]["paper"] == pytest.approx(40e-6 * 2500.0, rel=2e-3)
+    assert found["lines"]["paper"][0][0] == pytest.approx(omega, abs=2e-3)
+    assert found["peak"]["paper"][1] == pytest.approx(40e-6 * 5500.0, rel=1e-3)
+    # a difference that does not grow with F (e.g. a phase shift of the whirl): p = 0
+    shifted = {"none": runs["none"]}
+    shifted.update(
+        {tag: _run(lambda t: base(t + 2.0), F) for tag, F in (("half", 20e-6), ("paper", 40e-6))}
+    )
+    assert drag_analysis(shifted)["scaling"] == pytest.approx([0.0, 0.0], abs=1e-9)
+
+
+def test_the_paper_s_drag_findings_name_their_damping_law_and_zeta():
+    """§5: the static deflection ≈ 0.1 m holds (qL⁴/8EI, stiff plane); a difference of 0.2 m
+    is not "two orders of magnitude less", 1 mm is; the same bounded whirl with and without the
+    drag: the stability is unchanged."""
+    from settether import reproduce
+
+    def base(t):
+        return 4.0 * np.exp(-0.1j * t)
+
+    without = _run(base, t_end=1500.0)
+    for offset, small in ((0.2, False), (1e-3, True)):
+        found = {f.name: f for f in reproduce.drag_findings(
+            without, _run(lambda t, c=offset: base(t) + c, 40e-6, t_end=1500.0))}  # fmt: skip
+        assert found["drag-static"].holds
+        assert found["drag-small"].holds is small
+        assert found["drag-small"].value == pytest.approx([offset, offset], rel=1e-9)
+        assert found["drag-stability"].holds
+        assert found["drag-small"].damping_law == "modal"
+        # the modal law's ζ₁ of the n = 6 tether: far below its ξ = 0.05 (docs/stability.md)
+        assert all(0.0 < z < 1e-3 for z in found["drag-small"].zeta_1)
+        assert found["drag-small"].see == "docs/stability.md"
