@@ -63,6 +63,8 @@ SHORT_DIVISOR = 20.0
 #: spin rates per stability-chart curve: full record, ``short`` mode
 CHART_POINTS = 36
 SHORT_CHART_POINTS = 6
+#: the time span of the paper's runs at L = 30 m, s (§5, Fig. 8)
+PAPER_SPAN = 1500.0
 #: the longest span the three-e-folding rule asks for, s (issue 8 item 4)
 LONGEST_SPAN = 20_000.0
 #: e-folding times a long run should span
@@ -417,8 +419,12 @@ def record(
     lines += _chart_section(chart_files, out)
     long_table, long_facts = _long_section(long_scenarios, long_rows, figure_dir, out)
     lines += long_table
-    lines += _drag_section(drag, drag_rows, drag_scenarios["paper"])
-    lines += _verdict(zeta, sigma, long_facts)
+    lines += _drag_section(
+        drag, drag_scenarios["paper"],
+        api.stability(drag_scenarios["none"], omegas=[drag_scenarios["none"].spin.omega_final]),
+        next(z.get("bending-z") for c, z in zeta if c.label == "modal ξ = 0.05, FFRF n = 6"),
+    )  # fmt: skip
+    lines += _verdict(sigma, long_facts)
     timing["total"] = time.perf_counter() - started
     lines += ["", "## Wall times of this generation", ""]
     lines += [f"- {name}: {seconds:.0f} s" for name, seconds in timing.items()]
@@ -471,9 +477,14 @@ def _zeta_section(zeta: list[tuple[Case, dict[str, float]]]) -> list[str]:
         f"The modal law (paper eq. 20: ratio ξ = 0.05 on each substructure's own clamped "
         f"modes) gives the global first mode a ratio far below ξ that falls with n, ζ₁ ∝ "
         f"n^{slope:.2f} (least-squares over n = {', '.join(str(n) for n in ns)}): "
-        f"{values[0]:.3g} at n = 1, {values[-1]:.3g} at n = {ns[-1]}. The first global mode "
-        "bends each substructure little, mostly through the joints' rotations, which the "
-        "substructures' clamped modes do not damp. So the paper's comparison of the 'linear' "
+        f"{values[0]:.3g} at n = 1, {values[-1]:.3g} at n = {ns[-1]}. Why: the law is "
+        "C = M V diag(2ξω_j) Vᵀ M on each substructure's own modes (cantilevers of length "
+        "L/n, frequencies ω_j ∝ (n/L)²); on a global mode far slower than them it acts as a "
+        "stiffness-proportional damping of retardation time ≈ 2ξ/ω_sub (ω_sub: the first), so "
+        "ζ₁ ≈ ξω₁/ω_sub ∝ n⁻²: "
+        + ", ".join(f"n = {n}: {_substructure_estimate(n):.2g}" for n in ns)
+        + " (Euler–Bernoulli cantilever without the contactor, ω₁ the tether's first "
+        "analytic bending frequency, bending-z). So the paper's comparison of the 'linear' "
         "n = 1 model (growing) with the 'non-linear' n = 3, 6 models (bounded over 1500 s) "
         f"compares damping ratios that differ by a factor "
         f"{values[0] / values[ns.tolist().index(6)]:.0f} (n = 1 vs n = 6), not linear with "
@@ -482,6 +493,21 @@ def _zeta_section(zeta: list[tuple[Case, dict[str, float]]]) -> list[str]:
         "",
     ]
     return lines
+
+
+def _substructure_estimate(n: int, base: str = "set30-super-n6") -> float:
+    """ζ₁ ≈ ξ ω₁/ω_sub for the modal law at n substructures (the bending-z plane): ω_sub =
+    β₁² √(EI/ρA l⁴), l = L/n, β₁ the first root of cos β cosh β = −1 (clamped–free beam)."""
+    from scipy.optimize import brentq
+
+    from settether.analytic import first_bending_frequency
+
+    scenario = api.load(base, [f"ffrf.substructures={n}"])
+    m = scenario.tether.material
+    beta = brentq(lambda b: math.cos(b) * math.cosh(b) + 1.0, 1.0, 3.0)
+    l = scenario.tether.length / n
+    omega_sub = beta**2 * math.sqrt(m.EI_z / (m.mass_per_length * l**4))
+    return scenario.damping.ratio * first_bending_frequency(scenario) / omega_sub
 
 
 def _sigma_section(sigma: dict[float, list[tuple[Case, StabilityResult]]]) -> list[str]:
@@ -605,71 +631,134 @@ def _growth_words(f: dict[str, Any]) -> str:
             f"{_fmt(sig, '.3e')} 1/s), peak r = {f['peak']:.3g} m.")  # fmt: skip
 
 
-def _drag_section(drag: dict[str, Any], rows: dict[str, dict], paper: Scenario) -> list[str]:
+def _drag_section(
+    drag: dict[str, Any], paper: Scenario, linear: StabilityResult | None, zeta_1: float | None
+) -> list[str]:
+    """The drag experiment (``linear``: the stability of the same scenario at its spin rate,
+    whose lowest modes the free whirls are compared with; ``zeta_1``: its first mode's ratio)."""
     static = static_deflection(paper, DRAG_FORCES["paper"])
-    windows = ", ".join(f"{a:g}–{b:g} s" for a, b in DRAG_WINDOWS)
+    windows = " and ".join(f"{a:g}–{b:g} s" for a, b in DRAG_WINDOWS)
     lines = [
         "## The drag (paper §5)",
         "",
-        f"The paper: under F = 40e-6 N/m the static deflection would be ≈ 0.1 m (L = 30 m); "
+        "The paper: under F = 40e-6 N/m the static deflection would be ≈ 0.1 m (L = 30 m); "
         "with and without the drag the contactor differs by two orders of magnitude less; "
         f"the drag does not change the stability. Closed form qL⁴/8EI: {static['x']:.3f} m "
-        f"(EI = 38), {static['z']:.3f} m (EI = 21). Runs: set30-super-n6, {DRAG_SPAN:g} s, "
-        "drag off and F = 20, 40, 80e-6 N/m (sudden onset at t = 0).",
+        f"(EI = 38), {static['z']:.3f} m (EI = 21). Runs: set30-super-n6 (modal ξ = 0.05), "
+        f"{DRAG_SPAN:g} s, without the drag and with F = "
+        + ", ".join(f"{DRAG_FORCES[t]:g}" for t in ("half", "paper", "double"))
+        + " N/m (switched on at t = 0). Δ: the contactor's X + iZ with the drag minus "
+        f"without it; from {DRAG_WINDOWS[0][1]:g} s on it is fitted as a steady offset in "
+        "inertial axes (the load turns once per orbit) plus free whirls at co-rotating "
+        "frequencies ω_k.",
         "",
-        f"| F (N/m) | max |Δ contactor| over {windows} (m) | forced part at the load's "
-        "rotation (m) | rest, rms (m) | strongest co-rotating lines of the rest (rad/s: m) |",
-        "|---|---|---|---|---|",
+        f"| F (N/m) | max abs(Δ) over {windows} (m) | steady offset (m) | "
+        "free whirls, co-rotating ω_k (rad/s): amplitude (m) |",
+        "|---|---|---|---|",
     ]
     for tag in ("half", "paper", "double"):
         lines.append(
             f"| {DRAG_FORCES[tag]:g} | {', '.join(f'{v:.3g}' for v in drag['peak'][tag])} | "
-            f"{drag['forced'][tag]:.3g} | {drag['residual'][tag]:.3g} | "
-            + ", ".join(f"{w:+.4f}: {a:.3g}" for w, a in drag["lines"][tag])
+            f"{drag['forced'][tag]:.3g} | "
+            + ", ".join(f"{w:.4f}: {a:.3g}" for w, a in drag["lines"][tag])
             + " |"
         )
+    p = drag["scaling"]
+    linear_in_f = all(abs(x - 1.0) < 0.1 for x in p)
     lines += [
         "",
-        "Scaling exponent p of max |Δ| ∝ F^p (half → double): "
-        + ", ".join(
-            f"{p:.2f} over {a:g}–{b:g} s"
-            for p, (a, b) in zip(drag["scaling"], DRAG_WINDOWS, strict=True)
-        )  # fmt: skip
-        + " (1: the linear response to the load; 0: a phase shift of the large whirl).",
+        "Δ ∝ F^p with p = "
+        + ", ".join(f"{x:.3f}" for x in p)
+        + f" over {windows}: "
+        + (
+            "the difference is the linear response to the load, not a phase shift of the "
+            "large whirl (which would not grow with F)."
+            if linear_in_f
+            else "the difference is not linear in F."
+        ),  # fmt: skip
+    ]
+    if linear is not None and linear.points:
+        modes = linear.points[0].modes
+        low = modes[np.argsort(modes[:, 1])][:2]
+        mode_text = ", ".join(f"{f:.4f} rad/s (σ = {g:.2e} 1/s)" for g, f in low)
+        found = ", ".join(f"{w:.4f}" for w, _ in drag["lines"]["paper"][:2])
+        lines.append(
+            f"The two strongest free whirls ({found} rad/s, within the spectral resolution "
+            f"{2 * np.pi / (DRAG_SPAN - DRAG_WINDOWS[0][1]):.4f} rad/s) are the lowest modes of "
+            f"the steady spin's linearisation at Ω = {linear.points[0].omega:g} rad/s: "
+            f"{mode_text}, the first global bending modes, whose ratio under the modal law is "
+            f"ζ₁ = {_fmt(zeta_1, '.2g')}: the load's sudden onset starts them and nothing "
+            "damps them on the scale of the run (|σ|·span ≪ 1)."
+        )
+    ratio = max(drag["peak"]["paper"]) / static["x"]
+    lines += [
+        "",
+        f"So: the steady offset ({drag['forced']['paper']:.3g} m at F = 40e-6 N/m, between "
+        "the two planes' qL⁴/8EI) is the static deflection the paper estimates; the free "
+        f"whirls it starts add as much again, so the contactor differs by up to "
+        f"{max(drag['peak']['paper']):.3g} m, {ratio:.2g} times qL⁴/8EI (stiff plane), not "
+        "two orders of magnitude less. A smooth onset of the load would not start the free "
+        "whirls (not run: the scenario has no onset time).",
         "",
     ]
     return lines
 
 
-def _verdict(zeta, sigma, facts) -> list[str]:
-    kv = [f for f in facts if "Kelvin" in f["run"].case.label]
-    modal = [f for f in facts if "modal" in f["run"].case.label and "0.4" not in
-             f["run"].case.label and "1 rad/s" not in f["run"].case.label]  # fmt: skip
-
-    def sig_of(label: str) -> str:
-        return ", ".join(f"{f['run'].case.label}: σ = {_fmt(f['sigma'], '.3e')} 1/s"
-                         for f in facts if label in f["run"].case.label)  # fmt: skip
-
-    return [
-        "## Verdict",
+def _verdict(sigma, facts) -> list[str]:
+    """The verdict, every clause from the numbers of the page."""
+    at = {c.label: _sigma_at(r, 0.1) for c, r in sigma[30.0]}
+    internal = {label: v for label, v in at.items() if "no damping" not in label}
+    unstable = all(v is not None and v > 0 for v in internal.values())
+    modal6 = at.get("FFRF n = 6, modal ξ = 0.05")
+    kv = [f for f in facts if "Kelvin" in f["run"].case.label and f["status"] == "completed"]
+    saturated = [f for f in kv if math.isfinite(f["late"]) and f["late"] <= SATURATED
+                 and f["peak"] > 0.5 * f["length"]]  # fmt: skip
+    lines = ["## Verdict", ""]
+    if unstable:
+        lines.append(
+            "The paper's claim, that the n = 6 tether spun at 0.1 rad/s (above its first "
+            "bending frequency) is stable, does not hold for the steady spin: with any internal "
+            "damping the steady spin at 0.1 rad/s is linearly unstable, in both models ("
+            + "; ".join(f"{label}: σ = {v:.3e} 1/s" for label, v in internal.items())
+            + ")."
+        )
+    else:
+        lines.append("Not every internal damping law makes the steady spin at 0.1 rad/s "
+                     "unstable: see the σ table.")  # fmt: skip
+    modal1 = at.get("FFRF n = 1, modal ξ = 0.05")
+    if modal6 is not None and modal6 > 0:
+        slow = 1.0 / modal6 > PAPER_SPAN
+        lines.append(
+            f"Under the paper's modal law (ξ = 0.05 per substructure; the global first mode's "
+            f"ζ₁ far below ξ and falling with n) the n = 6 e-folding time is "
+            f"{1 / modal6:.3g} s, {1 / modal6 / PAPER_SPAN:.2g} times the paper's "
+            f"{PAPER_SPAN:g} s"
+            + (
+                ": what the paper saw as stability is growth too slow for its time span."
+                if slow
+                else "."
+            )  # fmt: skip
+        )
+        if modal1 is not None and modal1 > modal6:
+            lines.append(
+                f"Its 'linear' n = 1 model grows faster (σ = {modal1:.3e} 1/s) because the "
+                "modal law gives it a larger ζ₁, not (only) because its kinematics are linear."
+            )
+    if saturated:
+        lines.append(
+            "What bounds the growth is geometric nonlinearity, far out: "
+            + "; ".join(
+                f"{f['run'].case.label} stops at r ≈ {f['peak']:.3g} m "
+                f"({f['peak'] / f['length']:.2f} L)"
+                for f in saturated
+            )  # fmt: skip
+            + ", the tether swung out on the large, nearly synchronous branch."
+        )
+    lines += [
         "",
-        "The paper's claim, 'spun at 0.1 rad/s (above its first bending frequency) the n = 6 "
-        "tether is stable', holds only as: *no visible growth over 1500 s with the paper's "
-        "modal damping law*. Linearly the steady spin is unstable at 0.1 rad/s under every "
-        "internal damping law, in both models ("
-        + sig_of("Kelvin–Voigt ζ = 0.05")
-        + "; "
-        + ", ".join(f"{f['run'].case.label}: σ = {_fmt(f['sigma'], '.3e')} 1/s" for f in modal)
-        + "). "  # fmt: skip
-        "The rate scales with the ratio ζ₁ the first global mode actually gets, and the modal "
-        "law gives n = 6 a ζ₁ two orders of magnitude below ξ: its e-folding time is far "
-        "longer than the paper's 1500 s, so the paper's runs could not see the growth, and "
-        "the 'linear' n = 1 model grew because its ζ₁ is larger, not because it is linear.",
-        "",
-        "Conditions: the damping law (internal, co-rotating: modal or Kelvin–Voigt), the ζ₁ "
-        "of the first global mode (table above), and the time span against 1/σ. What stops "
-        "the growth is geometric nonlinearity on the large branch: see the long runs above "
-        "("
-        + "; ".join(f"{f['run'].case.label}: peak r {f['peak']:.3g} m" for f in kv)
-        + ").",  # fmt: skip
+        "Conditions: the verdict depends on the damping law (internal, co-rotating damping "
+        "destabilises; none leaves only the asymmetry bands), on the ζ₁ the first global mode "
+        "actually gets (table above: the modal law's is an artefact of the substructuring), and "
+        "on the time span against 1/σ.",
     ]
+    return lines
