@@ -166,7 +166,10 @@ def whirl_of(result: RunResult | str | Path, window: tuple[float, float] | None 
         growth, used, why = _growth(t, np.abs(z), t1, revolution, count)
         if why:
             reasons.append(why)
-    dominant = abs(_lines(t[in_window], z[in_window])[2])
+    # a window of one sample has no spectrum (a run stored a single step there)
+    dominant = (
+        abs(_lines(t[in_window], z[in_window])[2]) if np.count_nonzero(in_window) > 1 else 0.0
+    )
     span = FIT_REVOLUTIONS * revolution
     if dominant > 0.0:
         span = max(span, FIT_PERIODS * 2.0 * math.pi / dominant)
