@@ -14,7 +14,7 @@
                         [--set key=value ...]
     settether stability [SCENARIO] [--model ffrf|ancf] [--omega START:STOP:COUNT | W1,W2,...]
                         [--json] [--out DIR] [--set key=value ...]
-    settether stability --record DIR [--short] [--runs DIR]
+    settether stability --record DIR [--short] [--runs DIR] [--workers N]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -197,6 +197,10 @@ def _parser() -> argparse.ArgumentParser:
     stability.add_argument(
         "--runs", type=Path, default=Path("runs/stability"),
         help="with --record: the resumable folder of its nonlinear runs",
+    )  # fmt: skip
+    stability.add_argument(
+        "--workers", type=_positive_int, default=1,
+        help="with --record: local processes for its nonlinear runs (default 1)",
     )  # fmt: skip
     return parser
 
@@ -409,7 +413,7 @@ def _stability(args: argparse.Namespace) -> int:
         from settether.stability.record import record
 
         _output_directory(args.record)
-        page = record(args.record, runs=args.runs, short=args.short,
+        page = record(args.record, runs=args.runs, short=args.short, workers=args.workers,
                       log=lambda text: print(f"  {text}", file=sys.stderr))  # fmt: skip
         print(f"settether: wrote {page}", file=sys.stderr)
         return EXIT_OK

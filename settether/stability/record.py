@@ -586,7 +586,7 @@ def _long_section(scenarios, rows, figure_dir: Path, out: Path) -> tuple[list[st
                       "t_reached": result.t_reached, "asked": asked})  # fmt: skip
         ratio = measured / sig if measured is not None and sig else None
         lines.append(
-            f"| {run.case.label} | {_fmt(sig, '.4e')} | {asked:.4g} | {result.t_reached:.5g} | "
+            f"| {run.case.label} | {_fmt(sig, '.4e')} | {asked:.5g} | {result.t_reached:.5g} | "
             f"{result.status} | {_fmt(measured, '.4e')} | {_fmt(ratio, '.3g')} | "
             f"{peak:.3g} | {peak / L:.2f} | {_fmt(late, '.3g')} |"
         )
@@ -725,6 +725,13 @@ def _verdict(sigma, facts) -> list[str]:
     else:
         lines.append("Not every internal damping law makes the steady spin at 0.1 rad/s "
                      "unstable: see the σ table.")  # fmt: skip
+    undamped = [v for label, v in at.items() if "no damping" in label and v is not None]
+    if undamped and max(abs(v) for v in undamped) < figures.UNSTABLE_ABOVE:
+        lines.append(
+            f"Without damping it is neutrally stable (|σ| ≤ {max(abs(v) for v in undamped):.1e}"
+            " 1/s, round-off): the gyroscopic stabilisation of the supercritical spin, which "
+            "any internal damping destroys (Kelvin–Tait–Chetaev, MODEL.md §8)."
+        )
     modal1 = at.get("FFRF n = 1, modal ξ = 0.05")
     if modal6 is not None and modal6 > 0:
         slow = 1.0 / modal6 > PAPER_SPAN
@@ -761,4 +768,5 @@ def _verdict(sigma, facts) -> list[str]:
         "actually gets (table above: the modal law's is an artefact of the substructuring), and "
         "on the time span against 1/σ.",
     ]
-    return lines
+    # one paragraph per clause
+    return [part for line in lines for part in ((line, "") if line else ())]
