@@ -86,3 +86,25 @@ def test_the_paper_s_drag_findings_name_their_damping_law_and_zeta():
         # the modal law's ζ₁ of the n = 6 tether: far below its ξ = 0.05 (docs/stability.md)
         assert all(0.0 < z < 1e-3 for z in found["drag-small"].zeta_1)
         assert found["drag-small"].see == "docs/stability.md"
+
+
+def test_the_long_runs_are_the_seeded_scenarios():
+    """The record's long runs at 0.1 rad/s are exactly the scenarios of the brief (same hash:
+    runs computed elsewhere from them are reused, not recomputed)."""
+    from settether import study
+    from settether.stability import record
+
+    kv = ["damping.law=kelvin-voigt"]
+    expected = [
+        *(("set30-super-n" + n, ["solver.t_end=20000", "output.every=40"]) for n in "136"),
+        ("set30-super-n6", [*kv, "damping.ratio=0.05", "solver.t_end=3000", "output.every=20"]),
+        ("set30-super-n6", [*kv, "damping.ratio=0.05", "solver.t_end=3000", "output.every=20",
+                            "model=ancf", "ancf.elements=16"]),
+        ("set30-super-n6", [*kv, "damping.ratio=0.005", "solver.t_end=10000", "output.every=40"]),
+        ("set30-super-n6", [*kv, "damping.ratio=0.005", "solver.t_end=10000", "output.every=40",
+                            "model=ancf", "ancf.elements=16"]),
+    ]  # fmt: skip
+    found = [study.scenario_hash(record._long_scenario(run, 1.0)) for run in record.LONG_RUNS]
+    assert found[: len(expected)] == [
+        study.scenario_hash(api.load(name, overrides)) for name, overrides in expected
+    ]
