@@ -468,8 +468,8 @@ def _zeta_section(zeta: list[tuple[Case, dict[str, float]]]) -> list[str]:
     ]
     lines += [f"| {c.label} | {_fmt(z.get('bending-x'))} | {_fmt(z.get('bending-z'))} |"
               for c, z in zeta]  # fmt: skip
-    modal = [(int(c.overrides[0].split("=")[1]), z["bending-z"]) for c, z in zeta
-             if c.label.startswith("modal")]  # fmt: skip
+    modal = [(c.scenario().ffrf.substructures, z["bending-z"]) for c, z in zeta
+             if c.scenario().damping.law == "modal"]  # fmt: skip
     ns, values = np.array([m[0] for m in modal]), np.array([m[1] for m in modal])
     slope = float(np.polyfit(np.log(ns), np.log(values), 1)[0])
     lines += [
