@@ -346,10 +346,10 @@ def drag_findings(without: RunResult, with_drag: RunResult) -> list[Finding]:
             f"{windows[1][0]:g}–{windows[1][1]:g} s, m",
             value=peak,
             holds=max(peak) * ORDERS_LESS <= min(static.values()),
-            explanation=f"over the last 100 s the difference holds a forced part "
+            explanation=f"from {windows[0][1]:g} s to the end the difference holds a steady part "
             f"{drag['forced']['paper']:.3g} m turning with the load (the steady response, of "
-            f"the order of qL⁴/8EI) and a rest of rms {drag['residual']['paper']:.3g} m whose "
-            f"strongest co-rotating lines are {lines}: free whirls of the spinning tether "
+            f"the order of qL⁴/8EI) and a rest of rms {drag['residual']['paper']:.3g} m: free "
+            f"whirls at co-rotating {lines}, the lowest modes of the spinning tether, "
             "started by the load's sudden onset and left nearly undamped by the small ζ₁; "
             f"their scaling with F and the linear modes: {STABILITY_PAGE} (the drag).",
             **conditions,
