@@ -16,6 +16,7 @@
                         [--json] [--out DIR] [--set key=value ...]
     settether animate RUN_DIR [--out FILE] [--fps N] [--duration S]
     settether export RUN_DIR --format vtk [--out DIR]
+    settether stability --record DIR [--short] [--runs DIR] [--workers N]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -218,6 +219,21 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run's output folder")
     export.add_argument("--format", choices=("vtk",), required=True)
     export.add_argument("--out", type=Path, help="output folder (default: RUN_DIR/vtk)")
+    stability.add_argument(
+        "--record", type=Path, metavar="DIR",
+        help="generate DIR/stability.md and its figures (the whole answer; SCENARIO ignored)",
+    )  # fmt: skip
+    stability.add_argument(
+        "--short", action="store_true", help="with --record: spans / 20, few spin rates"
+    )
+    stability.add_argument(
+        "--runs", type=Path, default=Path("runs/stability"),
+        help="with --record: the resumable folder of its nonlinear runs",
+    )  # fmt: skip
+    stability.add_argument(
+        "--workers", type=_positive_int, default=1,
+        help="with --record: local processes for its nonlinear runs (default 1)",
+    )  # fmt: skip
     return parser
 
 
@@ -440,6 +456,15 @@ def _report_stability_point(found) -> None:
 
 
 def _stability(args: argparse.Namespace) -> int:
+    if args.record is not None:
+        from settether.stability.record import record
+
+        _output_directory(args.record)
+        page = record(args.record, runs=args.runs, short=args.short, workers=args.workers,
+                      log=lambda text: print(f"  {text}", file=sys.stderr))  # fmt: skip
+        print(f"settether: wrote {page}", file=sys.stderr)
+        return EXIT_OK
+
     from settether.stability.spectrum import UNSTABLE_ABOVE
 
     scenario = api.select_model(api.load(args.scenario, args.overrides), args.model)
