@@ -311,10 +311,6 @@ def findings(
     return out
 
 
-def table_markdown(rows: Sequence[dict[str, Any]]) -> str:
-    """Table I (the rows of :func:`table_one`) as a Markdown table."""
-
-
 _ZETA: dict[str, float] = {}
 
 
@@ -385,11 +381,8 @@ def drag_findings(without: RunResult, with_drag: RunResult) -> list[Finding]:
     ]
 
 
-def _write_table(rows: list[dict[str, Any]], out: Path) -> None:
-    with (out / "table1.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+def table_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """Table I (the rows of :func:`table_one`) as a Markdown table."""
     lines = [
         "| L (m) | mode | analytic (rad/s) | FFRF (rad/s) | error | ANCF (rad/s) | error |",
         "|---|---|---|---|---|---|---|",
