@@ -16,7 +16,7 @@
                         [--json] [--out DIR] [--set key=value ...]
     settether animate RUN_DIR [--out FILE] [--fps N] [--duration S]
     settether export RUN_DIR --format vtk [--out DIR]
-    settether stability --record DIR [--short] [--runs DIR] [--workers N]
+    settether stability --record DIR [--short] [--runs DIR] [--workers N] [--no-new-long-runs]
 
 Exit status: 0 when the command did its job (``run``: status "completed"; ``verify``: every
 check passed; ``sweep``: every run completed); 1 when a run failed or was interrupted
@@ -233,6 +233,11 @@ def _parser() -> argparse.ArgumentParser:
     stability.add_argument(
         "--workers", type=_positive_int, default=1,
         help="with --record: local processes for its nonlinear runs (default 1)",
+    )  # fmt: skip
+    stability.add_argument(
+        "--no-new-long-runs", dest="new_long_runs", action="store_false",
+        help="with --record: take the runs longer than the paper's 1500 s from --runs as they "
+        "are (interrupted ones with the span they reached; missing ones listed as pending)",
     )  # fmt: skip
     return parser
 
@@ -461,6 +466,7 @@ def _stability(args: argparse.Namespace) -> int:
 
         _output_directory(args.record)
         page = record(args.record, runs=args.runs, short=args.short, workers=args.workers,
+                      new_long_runs=args.new_long_runs,
                       log=lambda text: print(f"  {text}", file=sys.stderr))  # fmt: skip
         print(f"settether: wrote {page}", file=sys.stderr)
         return EXIT_OK

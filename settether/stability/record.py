@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from settether import api, study
-from settether.results import RunResult, load_result
+from settether.results import ResultsError, RunResult, load_result
 from settether.scenario import Scenario
 from settether.stability import figures
 from settether.stability.spectrum import StabilityResult
@@ -322,6 +322,18 @@ def _long_scenario(run: LongRun, divisor: float) -> Scenario:
     return s.replace(name=f"{s.name}-{s.damping.law}-{s.model}")
 
 
+def _existing_run(runs: Path, scenario: Scenario) -> dict[str, Any] | None:
+    """The row of ``scenario``'s run as ``runs`` holds it (any status: an interrupted run
+    counts with the part it computed), or None when it holds no readable result."""
+    directory = study.run_directory(runs, scenario)
+    try:
+        result = load_result(directory)
+    except ResultsError:
+        return None
+    return {"directory": str(directory), "status": result.status, "skipped": True,
+            "wall_seconds": result.wall_seconds}  # fmt: skip
+
+
 def _radius(result: RunResult) -> np.ndarray:
     return np.hypot(result.contactor_position[:, 0], result.contactor_position[:, 2])
 
@@ -347,9 +359,14 @@ def record(
     short: bool = False,
     workers: int = 1,
     log: Callable[[str], None] | None = None,
+    new_long_runs: bool = True,
 ) -> Path:
     """Compute and write ``out/stability.md`` and ``out/stability/*.png`` (module docstring);
-    the long runs go to ``runs`` (resumable). Returns the page's path."""
+    the long runs go to ``runs`` (resumable). Returns the page's path.
+
+    ``new_long_runs=False``: the runs longer than the paper's span are not started; each is
+    taken from ``runs`` as it is there (completed, or interrupted with the part it computed)
+    or, if absent, listed as pending on the page (the other runs are run as usual)."""
     started = time.perf_counter()
     say = log or (lambda _text: None)
     out, runs = Path(out), Path(runs)
@@ -403,17 +420,33 @@ def record(
     clock = time.perf_counter()
     long_scenarios = [_long_scenario(run, divisor) for run in LONG_RUNS]
     drag_scenarios = _drag_scenarios()
+    kept = {
+        i: _existing_run(runs, s)
+        for i, s in enumerate(long_scenarios)
+        if not new_long_runs and s.solver.t_end > PAPER_SPAN
+    }
+    to_run = [s for i, s in enumerate(long_scenarios) if i not in kept]
     rows = study.run_sweep(
-        [*long_scenarios, *drag_scenarios.values()], runs, workers=workers,
+        [*to_run, *drag_scenarios.values()], runs, workers=workers,
         on_done=lambda s: say(f"run {s['directory']}: {s['status']} ({s['wall_seconds']:.0f} s)"),
     )  # fmt: skip
     timing["nonlinear runs (this call)"] = time.perf_counter() - clock
-    long_rows = rows[: len(long_scenarios)]
-    drag_rows = dict(zip(drag_scenarios, rows[len(long_scenarios) :], strict=True))
+    ran = iter(rows[: len(to_run)])
+    long_rows = [kept[i] if i in kept else next(ran) for i in range(len(long_scenarios))]
+    drag_rows = dict(zip(drag_scenarios, rows[len(to_run) :], strict=True))
+    rows = [*(r for r in long_rows if r is not None), *drag_rows.values()]
     drag = drag_analysis({tag: load_result(row["directory"]) for tag, row in drag_rows.items()})
 
     # the page
     lines += _header(short)
+    if not new_long_runs:
+        lines += [
+            "**The long runs as they stand**: the runs longer than the paper's "
+            f"{PAPER_SPAN:g} s were taken from the run folder as they are (an interrupted run "
+            "with the span it reached; a missing one is listed as pending), not run to their "
+            "asked spans; the linear numbers (ζ₁, σ) do not depend on them.",
+            "",
+        ]
     lines += _zeta_section(zeta)
     lines += _sigma_section(sigma)
     lines += _chart_section(chart_files, out)
@@ -570,12 +603,18 @@ def _long_section(scenarios, rows, figure_dir: Path, out: Path) -> tuple[list[st
     facts = []
     fig_curves = []
     for run, scenario, row in zip(LONG_RUNS, scenarios, rows, strict=True):
-        result = load_result(row["directory"])
         sig = _sigma_at(
             api.stability(scenario, omegas=[scenario.spin.omega_final]),
             scenario.spin.omega_final,
         )
         asked = min(E_FOLDINGS / sig, LONGEST_SPAN) if sig and sig > 0 else LONGEST_SPAN
+        if row is None:
+            lines.append(
+                f"| {run.case.label} | {_fmt(sig, '.4e')} | {asked:.5g} | – | pending (not "
+                "run yet: `settether stability --record docs` runs it) | – | – | – | – | – |"
+            )
+            continue
+        result = load_result(row["directory"])
         measured = whirl_of(result).growth_rate
         r = _radius(result)
         peak = float(np.max(r)) if r.size else math.nan
@@ -614,9 +653,12 @@ def _growth_words(f: dict[str, Any]) -> str:
     sig, measured, late = f["sigma"], f["measured"], f["late"]
     span = f"over {f['t_reached']:.5g} s ({f['status']})"
     if f["status"] != "completed":
+        grew = "" if measured is None else (
+            f", growing over its second half at {measured:.3e} 1/s (σ = {_fmt(sig, '.3e')} 1/s)"
+        )  # fmt: skip
         return (
-            f"the run stopped at {f['t_reached']:.5g} s ({f['status']}), "
-            f"peak r = {f['peak']:.3g} m."
+            f"the run stopped at {f['t_reached']:.5g} s of the {f['asked']:.5g} s asked "
+            f"({f['status']}){grew}, peak r = {f['peak']:.3g} m."
         )
     if measured is None:
         return f"{span}: too short for a growth fit; peak r = {f['peak']:.3g} m."

@@ -2,6 +2,8 @@
 difference a load makes (synthetic runs of known forced part, free whirl and scaling) and the
 closed-form static deflection qL⁴/8EI."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -108,3 +110,24 @@ def test_the_long_runs_are_the_seeded_scenarios():
     assert found[: len(expected)] == [
         study.scenario_hash(api.load(name, overrides)) for name, overrides in expected
     ]
+
+
+def test_a_long_run_is_taken_as_the_folder_holds_it(tmp_path):
+    """``record(new_long_runs=False)`` takes a long run from the run folder as it is: an
+    interrupted run with the span it reached; a folder without a readable result is pending."""
+    from settether import study
+    from settether.stability import record
+
+    scenario = record._long_scenario(record.LONG_RUNS[2], 1.0)
+    assert record._existing_run(tmp_path, scenario) is None
+    directory = study.run_directory(tmp_path, scenario)
+    interrupted = replace(
+        _run(lambda t: 3.0 * np.exp(-0.032j * t), t_end=40.0),
+        scenario=scenario, status="interrupted",
+    )  # fmt: skip
+    interrupted.save(directory)
+    row = record._existing_run(tmp_path, scenario)
+    assert row == {"directory": str(directory), "status": "interrupted", "skipped": True,
+                   "wall_seconds": 0.0}  # fmt: skip
+    (directory / "results.npz").write_bytes(b"cut short")
+    assert record._existing_run(tmp_path, scenario) is None
