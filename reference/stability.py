@@ -65,6 +65,7 @@ import scipy.sparse.linalg as spla
 from reference.model import build_beam
 from reference.tether import Beam
 from settether.scenario import Scenario
+from settether.stability.spectrum import Linearisation
 
 __all__ = [
     "EquilibriumError",
@@ -103,23 +104,6 @@ class EquilibriumError(RuntimeError):
         super().__init__(message)
         self.omega = omega
         self.reached = reached
-
-
-@dataclass(frozen=True, kw_only=True)
-class Linearisation:
-    """The linearised ANCF tether about its relative equilibrium at constant spin."""
-
-    #: spin rate Ω, rad/s
-    omega: float
-    #: every finite eigenvalue of the constrained linearisation in the co-rotating frame,
-    #: both members of each conjugate pair, descending in the real part, 1/s
-    eigenvalues: np.ndarray
-    #: distance of the contactor's centre from the spin axis at the relative equilibrium, m
-    tip_offset: float
-    #: the equilibrium coordinates q* (co-rotating frame = inertial frame at θ = 0)
-    q: np.ndarray
-    #: Newton iterations spent on the equilibrium (all continuation steps)
-    newton_iterations: int
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -8,9 +8,14 @@ from pathlib import Path
 
 import reference.model
 
-#: parameters, the results format, the closed forms, and the linear algebra of modes on given
-#: matrices (settether.modal: no model code, it sees only M, C, K and a null-space basis)
-ALLOWED = {"settether.scenario", "settether.results", "settether.analytic", "settether.modal"}
+#: parameters, the results formats (of a run, and of a linearisation: the plain record
+#: settether.stability.spectrum.Linearisation), the closed forms, and the linear algebra of
+#: modes on given matrices (settether.modal: no model code, it sees only M, C, K and a
+#: null-space basis)
+ALLOWED = {
+    "settether.scenario", "settether.results", "settether.analytic", "settether.modal",
+    "settether.stability.spectrum",
+}  # fmt: skip
 
 
 def _imports(path: Path) -> set[str]:
