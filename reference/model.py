@@ -199,7 +199,6 @@ def run(
     h = solver.t_end / n_steps
     recorder = Recorder(stream_directory, frame_interval=out.frame_interval, dt=h)
     pending = sorted(out.snapshot_times)
-    newton = NewtonMatrix()
     stats = {
         "newton_iterations": 0,
         "factorisations": 0,
@@ -230,12 +229,17 @@ def run(
     snap(state)
     try:
         for k in range(1, n_steps + 1):
+            # a Newton matrix kept within the step (and its halves), factorised afresh at each
+            # step's predictor: kept across steps, at Δt = 0.2 s with ρ∞ = 1 the iteration
+            # converged to another root of the step's equations (the energy balance off by
+            # 2.3 J instead of 1e-4 J: tests/reference/test_ancf_newton.py)
+            newton = NewtonMatrix()
             states, its, halvings = advance(
                 beam, state, h, params, max_halvings=solver.max_halvings, newton=newton
             )
             stats["newton_iterations"] += its
             stats["halvings"] += halvings
-            stats["factorisations"] = newton.factorisations
+            stats["factorisations"] += newton.factorisations
             for new in states:
                 _book(beam, state, new, ledger)
                 state = new

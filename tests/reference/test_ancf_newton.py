@@ -104,3 +104,29 @@ def test_the_compiled_residual_is_the_sum_of_the_public_terms(law):
     scale = np.max(np.abs(expected[: beam.n_q]))
     assert np.allclose(r[: beam.n_q], expected[: beam.n_q], rtol=0, atol=1e-12 * scale)
     assert np.allclose(r[beam.n_q :], expected[beam.n_q :], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "fields",
+    [
+        {"spin.omega_final": 0.2, "drag.enabled": False, "ancf.elements": 3},
+        {"spin.omega_final": 0.2174717949632779, "drag.enabled": True, "ancf.elements": 2},
+        {"spin.omega_final": 0.2174717949632779, "drag.enabled": True, "ancf.elements": 3},
+    ],
+)
+def test_large_undamped_steps_converge_to_the_step_s_own_solution(fields):
+    """Deflection starts at Δt = 0.2 s with ρ∞ = 1 (undamped high-frequency content): every
+    step converges, and the energy balance holds to the trapezoidal rule's accuracy (≈ 1e-4 J;
+    with the Newton matrix kept across steps these cases converged to another root, 2.3 J
+    off, or failed: found by tests/cross/test_energy_properties.py)."""
+    from settether import api
+
+    scenario = api.load("quick", {
+        "model": "ancf", "deviation.kind": "deflection", "damping.law": "none",
+        "spin.ramp_time": 2.0, "solver.dt": 0.2, "solver.t_end": 3.0,
+        "solver.rho_infinity": 1.0, "output.every": 1, "drag.force_per_length": 1e-3,
+        "drag.period": 20.0, **fields,
+    })  # fmt: skip
+    result = api.run(scenario, plots=False)
+    assert result.status == "completed", result.message
+    assert np.max(np.abs(result.energy_balance_residual)) < 1e-3
