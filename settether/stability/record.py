@@ -73,6 +73,10 @@ E_FOLDINGS = 3.0
 #: fourth by less than this factor (its linear growth over one fifth of a 3-e-folding run is
 #: e^{0.6} = 1.8)
 SATURATED = 1.1
+#: a run has stopped growing when its second-half whirl rate is below this fraction of σ
+#: (a slow linear growth, e-folding longer than the run, shows as a small late-fifth ratio
+#: but a rate near σ: the set30-super-n6 modal run, 1.04 per fifth at 0.57 σ)
+STOPPED = 0.1
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -594,7 +598,8 @@ def _long_section(scenarios, rows, figure_dir: Path, out: Path) -> tuple[list[st
         "spin rate; 'span asked': three e-folding times 3/σ or 20,000 s, whichever is "
         "shorter; 'measured': the whirl growth rate over the run's second half "
         "(`settether.whirl`); r: the contactor's distance from the spin axis; 'last fifth / "
-        f"fourth fifth': ratio of their peak radii (≤ {SATURATED:g}: the growth has stopped).",
+        f"fourth fifth': ratio of their peak radii. A run has stopped growing when its measured "
+        f"rate is below {STOPPED:g} σ (or, where σ ≤ 0, its ratio is ≤ {SATURATED:g}).",
         "",
         "| run | σ (1/s) | span asked (s) | span run (s) | status | measured (1/s) | "
         "measured/σ | peak r (m) | peak r / L | last fifth / fourth fifth |",
@@ -649,8 +654,16 @@ def _long_section(scenarios, rows, figure_dir: Path, out: Path) -> tuple[list[st
     return lines, facts
 
 
-def _growth_words(f: dict[str, Any]) -> str:
+def _stopped(f: dict[str, Any]) -> bool:
+    """Whether a long run (its facts ``f``) has stopped growing (:data:`STOPPED`)."""
     sig, measured, late = f["sigma"], f["measured"], f["late"]
+    if sig is not None and sig > 0 and measured is not None:
+        return measured < STOPPED * sig
+    return math.isfinite(late) and late <= SATURATED
+
+
+def _growth_words(f: dict[str, Any]) -> str:
+    sig, measured = f["sigma"], f["measured"]
     span = f"over {f['t_reached']:.5g} s ({f['status']})"
     if f["status"] != "completed":
         grew = "" if measured is None else (
@@ -662,11 +675,11 @@ def _growth_words(f: dict[str, Any]) -> str:
         )
     if measured is None:
         return f"{span}: too short for a growth fit; peak r = {f['peak']:.3g} m."
-    if math.isfinite(late) and late <= SATURATED and f["peak"] > 0.5 * f["length"]:
+    if _stopped(f) and f["peak"] > 0.5 * f["length"]:
         return (f"{span}: grew (σ = {_fmt(sig, '.3e')} 1/s linear) and stopped at r ≈ "
                 f"{f['peak']:.3g} m = {f['peak'] / f['length']:.2f} L: geometric "
                 "nonlinearity bounds it, swung out on the large branch.")  # fmt: skip
-    if math.isfinite(late) and late <= SATURATED:
+    if _stopped(f):
         return (f"{span}: no growth over its last fifths (peak r {f['peak']:.3g} m); "
                 f"measured {measured:.3e} 1/s beside σ = {_fmt(sig, '.3e')} 1/s.")  # fmt: skip
     return (f"{span}: still growing at its end (measured {measured:.3e} 1/s, σ = "
@@ -753,7 +766,7 @@ def _verdict(sigma, facts) -> list[str]:
     unstable = all(v is not None and v > 0 for v in internal.values())
     modal6 = at.get("FFRF n = 6, modal ξ = 0.05")
     kv = [f for f in facts if "Kelvin" in f["run"].case.label and f["status"] == "completed"]
-    saturated = [f for f in kv if math.isfinite(f["late"]) and f["late"] <= SATURATED
+    saturated = [f for f in kv if _stopped(f)
                  and f["peak"] > 0.5 * f["length"]]  # fmt: skip
     lines = ["## Verdict", ""]
     if unstable:
@@ -793,6 +806,19 @@ def _verdict(sigma, facts) -> list[str]:
                 f"Its 'linear' n = 1 model grows faster (σ = {modal1:.3e} 1/s) because the "
                 "modal law gives it a larger ζ₁, not (only) because its kinematics are linear."
             )
+    growing = [f for f in facts if "modal" in f["run"].case.label and f["status"] == "completed"
+               and f["measured"] is not None and not _stopped(f)]  # fmt: skip
+    if growing:
+        lines.append(
+            "The long runs under the modal law bear this out: "
+            + "; ".join(
+                f"{f['run'].case.label} is still growing after {f['t_reached']:.5g} s "
+                f"({f['measured']:.3e} 1/s over its second half, σ = {f['sigma']:.3e} 1/s), "
+                f"at r = {f['peak']:.3g} m"
+                for f in growing
+            )  # fmt: skip
+            + "."
+        )
     if saturated:
         lines.append(
             "What bounds the growth is geometric nonlinearity, far out: "
