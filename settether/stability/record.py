@@ -73,7 +73,8 @@ E_FOLDINGS = 3.0
 #: fourth by less than this factor (its linear growth over one fifth of a 3-e-folding run is
 #: e^{0.6} = 1.8)
 SATURATED = 1.1
-#: a run has stopped growing when its second-half whirl rate is below this fraction of σ
+#: a run has stopped growing when its second-half whirl rate is below this fraction of σ, or
+#: its peaks are flat (:data:`SATURATED`) beyond r = L/2
 #: (a slow linear growth, e-folding longer than the run, shows as a small late-fifth ratio
 #: but a rate near σ: the set30-super-n6 modal run, 1.04 per fifth at 0.57 σ)
 STOPPED = 0.1
@@ -657,9 +658,12 @@ def _long_section(scenarios, rows, figure_dir: Path, out: Path) -> tuple[list[st
 def _stopped(f: dict[str, Any]) -> bool:
     """Whether a long run (its facts ``f``) has stopped growing (:data:`STOPPED`)."""
     sig, measured, late = f["sigma"], f["measured"], f["late"]
+    flat = math.isfinite(late) and late <= SATURATED
+    if flat and f["peak"] > 0.5 * f["length"]:
+        return True  # swung out to r ~ L with flat peaks: on the large branch
     if sig is not None and sig > 0 and measured is not None:
         return measured < STOPPED * sig
-    return math.isfinite(late) and late <= SATURATED
+    return flat
 
 
 def _growth_words(f: dict[str, Any]) -> str:
