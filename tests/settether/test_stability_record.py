@@ -8,26 +8,16 @@ import numpy as np
 import pytest
 
 from settether import api
-from settether.results import Recorder
 from settether.stability.record import drag_analysis, static_deflection
+from tests.support.synthetic_runs import contactor_run
 
 
 def _run(z_of_t, force=None, t_end=600.0):
     """A run of set30-super-n6 (with the drag F when given) whose contactor follows z(t)."""
     law = [] if force is None else ["drag.enabled=true", f"drag.force_per_length={force!r}"]
     scenario = api.load("set30-super-n6", [f"solver.t_end={t_end}", *law])
-    rec = Recorder()
     t = np.arange(0.0, t_end + 0.25, 0.5)
-    for ti, zi in zip(t, z_of_t(t), strict=True):
-        rec.record(
-            time=ti, contactor_position=[zi.real, 29.7, zi.imag], contactor_velocity=[0, 0, 0],
-            twist=0.0, kinetic_energy=0.0, elastic_energy=0.0, dissipated_energy=0.0,
-            drive_work=0.0, external_work=0.0, constraint_residual=0.0,
-        )  # fmt: skip
-    return rec.result(
-        scenario=scenario, model="ffrf", status="completed", message="", t_reached=t[-1],
-        steps=len(t) - 1, wall_seconds=0.0, statistics={},
-    )  # fmt: skip
+    return contactor_run(scenario, t, z_of_t(t), y=29.7)
 
 
 def test_static_deflection_is_q_l4_over_8_ei_per_plane():

@@ -15,24 +15,14 @@ import pytest
 
 from settether import api
 from settether.model import drive
-from settether.results import Recorder
 from settether.whirl import whirl_of, whirl_parts
+from tests.support.synthetic_runs import contactor_run
 
 
 def _synthetic(z_of_t, t, overrides=()):
     """A RunResult whose contactor follows X + iZ = z(t) (the other histories zero)."""
     scenario = api.load("quick", [f"solver.t_end={t[-1]}", *overrides])
-    rec = Recorder()
-    for ti, zi in zip(t, z_of_t(t), strict=True):
-        rec.record(
-            time=ti, contactor_position=[zi.real, 30.0, zi.imag], contactor_velocity=[0, 0, 0],
-            twist=0.0, kinetic_energy=0.0, elastic_energy=0.0, dissipated_energy=0.0,
-            drive_work=0.0, external_work=0.0, constraint_residual=0.0,
-        )  # fmt: skip
-    return rec.result(
-        scenario=scenario, model="ffrf", status="completed", message="", t_reached=t[-1],
-        steps=len(t) - 1, wall_seconds=0.0, statistics={},
-    )  # fmt: skip
+    return contactor_run(scenario, t, z_of_t(t))
 
 
 def test_the_drive_turns_x_plus_iz_by_minus_theta():
