@@ -32,7 +32,7 @@ from settether import run_folder
 from settether.analytic import tether_frequencies
 from settether.interrupt import sigterm_as_interrupt
 from settether.plots import save_plots
-from settether.results import RunResult, load_result
+from settether.results import RunResult, load_result, write_atomic
 from settether.scenario import Scenario, builtin_names, load_scenario, with_overrides
 
 __all__ = [
@@ -333,7 +333,8 @@ def stability(
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "stability.json").write_text(json.dumps(result.to_dict(), indent=1))
+        text = json.dumps(result.to_dict(), indent=1)
+        write_atomic(out / "stability.json", lambda fh: fh.write(text.encode()))
         critical = figures.critical_speeds(scenario, max(omegas))
         label = f"{scenario.model}, damping {scenario.damping.law}"
         figures.save_figures(result, out, critical=critical, label=label)

@@ -217,16 +217,12 @@ class Tangent:
         qdd: np.ndarray,
         t: float,
         lam: np.ndarray,
-        M: sp.spmatrix,
         Phi_q: sp.spmatrix,
         dt: float,
         alpha: float | np.ndarray,
     ) -> None:
-        """Assemble and factorise f_q (:mod:`~.ali3p`) at (q, q̇, q̈, t) with multipliers λ*.
-
-        ``M`` (the mass matrix at q) is accepted for the callers' convenience; the tangent's
-        terms are evaluated here (:meth:`terms_of`).
-        """
+        """Assemble and factorise f_q (:mod:`~.ali3p`) at (q, q̇, q̈, t) with multipliers λ*;
+        the tangent's terms are evaluated here (:meth:`terms_of`)."""
         terms = self.terms_of(system).tangent(q, qd, qdd, t, lam)
         self.factorise_terms(terms, Phi_q, dt=dt, alpha=alpha)
 

@@ -142,7 +142,7 @@ def test_tangent_follows_a_changed_pattern():
     for system in (top, Repatterned(top), top):
         tangent.factorise(
             system, q=state.q, qd=state.qd, qdd=state.qdd, t=state.t, lam=state.lam,
-            M=system.mass(state.q), Phi_q=system.constraint_jacobian(state.q, state.t),
+            Phi_q=system.constraint_jacobian(state.q, state.t),
             dt=DT, alpha=options.alpha,
         )  # fmt: skip
         A = reference_tangent(

@@ -59,7 +59,7 @@ def test_tangent_is_the_jacobian_of_the_residual_on_the_manifold(case):
     qdd = 4.0 / DT**2 * (q - state.q) - 4.0 / DT * state.qd - state.qdd
     tangent = Tangent()
     tangent.factorise(
-        system, q=q, qd=qd, qdd=qdd, t=t1, lam=state.lam, M=system.mass(q),
+        system, q=q, qd=qd, qdd=qdd, t=t1, lam=state.lam,
         Phi_q=system.constraint_jacobian(q, t1), dt=DT, alpha=options.alpha,
     )  # fmt: skip
     n, eps = q.size, 1e-6
@@ -105,7 +105,7 @@ def test_a_failed_reuse_makes_the_next_step_start_fresh():
     far = state.q * np.array([5.0, 1.0])
     tangent.factorise(
         system, q=far, qd=state.qd, qdd=state.qdd, t=state.t, lam=state.lam,
-        M=system.mass(far), Phi_q=system.constraint_jacobian(far, state.t),
+        Phi_q=system.constraint_jacobian(far, state.t),
         dt=DT, alpha=options.alpha,
     )  # fmt: skip
     reports = []
