@@ -11,8 +11,9 @@ elements) on the paper's supercritical case (set30-super-n6: L = 30 m spun up to
   only (:func:`settether.api.run`), so any commit can be compared. The two sides alternate
   ``--repeat`` times in one sitting, so the machine's load affects both alike; the best of
   the repeats is reported with the spread (max/min − 1) of this code's times;
-- the floor of the FFRF step: the compiled Newton residual and tangent kernels and one band
-  solve, each timed (CPU) in isolation, and the ratio step cost / floor;
+- the floor of the FFRF step: one evaluation of the Newton residual's and of the tangent's
+  kernels, one assembly and band LU of the tangent and one band solve, each timed (CPU) in
+  isolation inside compiled loops, and the ratio step cost / floor;
 - Newton iterations, factorisations and projection solves per step;
 - with ``--paper``: the wall time of ``settether run set30-super-n6`` (1500 s, plots off,
   results written) on both sides, and of a 20,000 s run of the same case on this code
@@ -96,39 +97,72 @@ def _per_step(model: str, size: int, steps: int) -> dict[str, float]:
 
 
 def _floor(scenario) -> dict[str, float]:
-    """The FFRF step's floor: the fused residual and tangent kernels and one band solve, µs
-    each (only where the code has the fused path)."""
+    """The FFRF step's floor: what one step cannot do without, each part timed (CPU) in
+    isolation inside compiled code: one evaluation of the Newton residual's terms (the fused
+    ``newton`` kernel on every substructure), one of the tangent's (``tangent`` kernel), one
+    assembly and band LU of f_q, and one band solve, µs each (only where the code has the
+    compiled step)."""
     import numpy as np
 
-    from settether.integrator import Tangent, consistent_initial_state
+    from settether.integrator import consistent_initial_state
     from settether.model.config import integrator_options
     from settether.model.run import build_system
 
     system, q0 = build_system(scenario)
-    if not hasattr(system, "newton_terms"):
+    if not hasattr(system, "compiled_plan"):
         return {}
+    from settether.integrator import compiled_step as cs
+
     options = integrator_options(scenario, system, q0)
     state = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
-    q, qd, qdd, lam, t = state.q, state.qd, state.qdd, state.lam, state.t
-    tangent = Tangent()
-    tangent.factorise(
-        system, q=q, qd=qd, qdd=qdd, t=t, lam=lam, M=None,
-        Phi_q=system.constraint_jacobian(q, t), dt=options.dt, alpha=options.alpha,
-    )  # fmt: skip
-    k = system.kernels
-    x, y = system.layout.local_x, system.layout.local_y
-    newton = k.numeric("newton").into
-    jacobian = k.numeric("tangent").into
-    drag, a_ref, per = system.drag(t), system.a_ref, system._per_substructure(lam)
-    rhs = np.ones_like(q)
+    stepper = cs.CompiledStepper(system.compiled_plan())
+    stepper.step(state, options.dt, options)  # a factorisation at a real state
+    plan, work = stepper.plan, stepper._work
+    source = np.concatenate(
+        [state.q, state.qd, state.qdd, state.lam, plan.step_data(state.t), plan.constants]
+    )
+    n = plan.layout.n_q + plan.layout.n_c
+    jacobian = work[1][n:]
+    abar = np.full(plan.layout.n_c, 0.25 * options.dt**2 * options.alpha)
+    rhs, x = np.ones(plan.layout.n_q), np.zeros(plan.layout.n_q)
+    residual, tangent = stepper._evaluations[0], stepper._evaluations[1]
+    repeat = _compiled_repeaters(cs)
+    calls = 200  # each timing is one call of a compiled loop of this many (no Python between)
     timings = {
-        "floor_residual_us": lambda: newton(x(q), x(qd), x(qdd), a_ref, drag, y(q)),
-        "floor_tangent_us": lambda: jacobian(x(q), x(qd), x(qdd), a_ref, drag, y(q), per),
-        "floor_solve_us": lambda: tangent.solve(rhs),
+        "floor_residual_us": lambda: repeat["evaluate"](residual, source, work[1], calls),
+        "floor_tangent_us": lambda: repeat["evaluate"](tangent, source, work[2], calls),
+        "floor_factorise_us": lambda: repeat["factorise"](
+            stepper._pattern, work, jacobian, options.dt, abar, stepper._lapack, calls
+        ),
+        "floor_solve_us": lambda: repeat["solve"](
+            work, stepper._pattern[-1], stepper._lapack, rhs, x, calls
+        ),
     }
-    row = {name: _best_of(call) for name, call in timings.items()}
+    row = {name: _best_of(call, calls=1) / calls for name, call in timings.items()}
     row["floor_us"] = sum(row.values())
     return row
+
+
+def _compiled_repeaters(cs) -> dict:
+    """Numba loops calling the compiled step's parts ``count`` times each."""
+    from numba import njit
+
+    @njit
+    def evaluate(evaluation, source, out, count):
+        for _ in range(count):
+            cs.evaluate(evaluation, source, out)
+
+    @njit
+    def factorise(pattern, work, jacobian, dt, abar, lapack, count):
+        for _ in range(count):
+            cs._factorise(pattern, work, jacobian, dt, abar, lapack)
+
+    @njit
+    def solve(work, sizes, lapack, rhs, x, count):
+        for _ in range(count):
+            cs._solve(work, sizes, lapack, rhs, x)
+
+    return {"evaluate": evaluate, "factorise": factorise, "solve": solve}
 
 
 def _best_of(call, repeats: int = 5, calls: int = 200) -> float:
@@ -287,7 +321,10 @@ def _summarise(args, ours: list[dict], theirs: list[dict]) -> dict:
     for i, row in enumerate(ours[0]["rows"]):
         times = [r["rows"][i]["us_per_step"] for r in ours]
         merged = {**row, "us_per_step": min(times), "spread": max(times) / min(times) - 1.0}
-        for key in ("floor_us", "floor_residual_us", "floor_tangent_us", "floor_solve_us"):
+        for key in (
+            "floor_us", "floor_residual_us", "floor_tangent_us", "floor_factorise_us",
+            "floor_solve_us",
+        ):  # fmt: skip
             if key in row:
                 merged[key] = best(ours, i, key)
         if theirs:

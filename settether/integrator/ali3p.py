@@ -53,6 +53,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from settether.integrator.compiled_step import CompiledStepper
 from settether.integrator.linalg import augmented_projection, factorise, max_abs, penalty_matrix
 from settether.integrator.options import Ali3pOptions
 from settether.integrator.results import (
@@ -160,6 +161,9 @@ def step(
         if Newton does not converge in ``options.max_iterations`` iterations, meets a
         non-finite value or a singular tangent, or a projection does not converge.
     """
+    compiled = tangent.compiled_of(system)
+    if compiled is not None:
+        return _compiled_step(compiled, state, dt, options, tangent)
     alpha = options.alpha
     h = 0.25 * dt * dt
     c1 = 2.0 / dt
@@ -266,6 +270,39 @@ def step(
         acceleration_residual=acceleration_residual,
     )
     return StepState(t=t1, q=q, qd=qd, qdd=qdd, lam=lam), report
+
+
+def _compiled_step(
+    compiled: CompiledStepper,
+    state: StepState,
+    dt: float,
+    options: Ali3pOptions,
+    tangent: Tangent,
+) -> tuple[StepState, StepReport]:
+    """:func:`step` through the system's compiled step (:mod:`~.compiled_step`)."""
+    new, report = compiled.step(state, dt, options)
+    tangent.factorisations = compiled.factorisations
+    if new is None:
+        reason, iterations, dq_norm, phi_norm = report
+        raise ConvergenceError(
+            t=state.t,
+            t_failed=state.t,
+            dt=dt,
+            reason=reason,
+            iterations=iterations,
+            position_change=dq_norm,
+            constraint_residual=phi_norm,
+        )
+    q, qd, qdd, lam = new
+    return StepState(t=state.t + dt, q=q, qd=qd, qdd=qdd, lam=lam), StepReport(
+        iterations=int(report[1]),
+        factorisations=int(report[2]),
+        projection_iterations=int(report[3]),
+        halvings=0,
+        constraint_residual=float(report[4]),
+        velocity_residual=float(report[5]),
+        acceleration_residual=float(report[6]),
+    )
 
 
 def _advance(

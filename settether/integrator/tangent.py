@@ -7,6 +7,8 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
+from settether.integrator.compiled_step import CompiledStepper
+from settether.integrator.compiled_terms import CompiledTerms
 from settether.integrator.linalg import BandedLU, factorise
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.terms import StepTerms, csr
@@ -156,6 +158,7 @@ class Tangent:
         "sigma_a",
         "_pattern",
         "_terms",
+        "_compiled",
     )
 
     #: longest run of steps that start with a fresh factorisation after reuse failed
@@ -180,12 +183,26 @@ class Tangent:
         self._pattern: TangentPattern | None = None
         #: the terms of the system this tangent was last used with
         self._terms: StepTerms | None = None
+        #: the compiled step of that system, when it offers one: (system, stepper)
+        self._compiled: tuple[ConstrainedSystem, CompiledStepper | None] | None = None
 
     def terms_of(self, system: ConstrainedSystem) -> StepTerms:
         """The :class:`~.terms.StepTerms` of ``system`` (kept while the system is the same)."""
         if self._terms is None or self._terms.system is not system:
             self._terms = StepTerms(system)
         return self._terms
+
+    def compiled_of(self, system: ConstrainedSystem) -> CompiledStepper | None:
+        """The :class:`~.compiled_step.CompiledStepper` of ``system`` when it offers a
+        :class:`~.compiled_terms.CompiledPlan` (built once per system), else None."""
+        if self._compiled is not None and self._compiled[0] is system:
+            return self._compiled[1]
+        if not isinstance(system, CompiledTerms):
+            self._compiled = (system, None)
+        else:
+            plan = system.compiled_plan()
+            self._compiled = (system, None if plan is None else CompiledStepper(plan))
+        return self._compiled[1]
 
     def reject_reuse(self) -> None:
         """A factorisation kept from an earlier step failed: start the next steps (1, 2, 4, …
@@ -207,6 +224,8 @@ class Tangent:
     def invalidate(self) -> None:
         """Ask for a new factorisation at the next use."""
         self.solve = None
+        if self._compiled is not None and self._compiled[1] is not None:
+            self._compiled[1].invalidate()
 
     def factorise(
         self,

@@ -34,6 +34,16 @@ def section_velocity(spin: Spin, t: float) -> np.ndarray:
     return spin.rate(t) * _section(spin.angle(t), 1)
 
 
+def section_motion(spin: Spin, t: float) -> np.ndarray:
+    """[p_0(t), ṗ_0(t), p̈_0(t)], (36,): the three above with θ, θ̇, θ̈ evaluated once."""
+    theta, rate = spin.angle(t), spin.rate(t)
+    first = _section(theta, 1)
+    return np.concatenate([
+        _section(theta, 0), rate * first,
+        spin.acceleration(t) * first + rate**2 * _section(theta, 2),
+    ])  # fmt: skip
+
+
 def section_acceleration(spin: Spin, t: float) -> np.ndarray:
     """p̈_0(t), (12,), 1/s²."""
     theta = spin.angle(t)

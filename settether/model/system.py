@@ -22,6 +22,7 @@ import scipy.sparse as sp
 
 from derivation.kernels import KERNEL_NAMES
 from settether.model import contactor, drive
+from settether.model.compiled_plan import tether_plan
 from settether.model.layout import SECTION, BlockPattern, Layout
 from settether.scenario import Scenario
 
@@ -69,6 +70,8 @@ class TetherSystem:
         #: outputs are views, overwritten by the next call of the same kernel
         self._k = {name: kernels.numeric(name).into for name in KERNEL_NAMES}
         self._drag = scenario.drag.enabled
+        #: the compiled step's plan, once built: (plan or None,)
+        self._plan: tuple | None = None
 
     # ---- helpers -------------------------------------------------------------------------
     def _scatter(self, local: np.ndarray) -> np.ndarray:
@@ -198,6 +201,15 @@ class TetherSystem:
             "H": self._y_pattern.values(H),
         }
 
+    # ---- the integrator's compiled step (CompiledTerms) -----------------------------------
+    def compiled_plan(self):
+        """The :class:`~settether.integrator.compiled_terms.CompiledPlan` of the compiled
+        ALi3-P step (:mod:`settether.model.compiled_plan`), built once; None without compiled
+        kernels."""
+        if self._plan is None:
+            self._plan = (tether_plan(self),)
+        return self._plan[0]
+
     # ---- output quantities ---------------------------------------------------------------
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """T = Σ T_i + ½ ṗ_nᵀ M_disk ṗ_n, J."""
@@ -212,10 +224,10 @@ class TetherSystem:
         return float(U.sum())
 
     def damping_power(self, qd: np.ndarray) -> float:
-        """q̇ᵀ C q̇ = −q̇ᵀ Q_d ≥ 0, the rate of internal dissipation, W."""
-        xd = self.layout.local_x(qd)
-        Qd, _ = self._k["damping"](xd)
-        return float(-np.sum(Qd * xd))
+        """q̇ᵀ C q̇ = −q̇ᵀ Q_d ≥ 0, the rate of internal dissipation, W: Q_d = −C ȧ with the
+        constant C of the kernels (eq. 20), summed over the substructures' ȧ_i."""
+        rates = self.layout.local_x(qd)[SECTION:]
+        return float(np.einsum("ai,ab,bi->", rates, self.kernels.data.damping, rates))
 
     def external_power(self, q: np.ndarray, qd: np.ndarray, t: float) -> float:
         """q̇ᵀ Q_f, the power of the drag, W (zero when the drag is off)."""

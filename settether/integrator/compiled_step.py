@@ -1,0 +1,517 @@
+"""The ALi3-P step of :mod:`~.ali3p` compiled by Numba, for systems that describe their terms
+as block kernels (:class:`~.compiled_terms.CompiledPlan`).
+
+The same iteration as :func:`~.ali3p.step`, decision for decision: the predictor, the
+modified Newton iteration with its factorisation kept across iterations and steps, the undo
+of a correction that a kept factorisation made worse, the doubling back-off of failed reuse,
+and the two augmented-Lagrangian projections in the metric W. What differs is where it runs:
+one call per step, no sparse-matrix objects, the tangent assembled straight into LAPACK band
+storage (dgbtrf/dgbtrs, the routines SciPy itself calls), the generated C kernels called by
+address (:mod:`~.compiled_calls`). The sums are taken in the same order as the Python step's
+sparse products, so the iterates agree to round-off (the penalty block Φ_qᵀ ᾱ Φ_q and the
+contactor's constant mass product are summed in another order: a few ulps).
+
+Φ_q is held on its structurally nonzero entries only (:class:`~.compiled_terms.CompiledPlan`):
+the products skip exact zeros, which changes no sum.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from settether.integrator.compiled_calls import (
+    band_factorise,
+    band_solve,
+    casadi_call,
+    lapack_address,
+    transpose_flag,
+)
+from settether.integrator.compiled_terms import CompiledPlan
+from settether.integrator.linalg import BandedLU
+
+__all__ = ["CompiledStepper", "FAILURES"]
+
+#: the reasons a compiled step fails, by status code (the Python step's words)
+FAILURES = {
+    1: "Newton did not converge",
+    2: "non-finite Newton residual",
+    3: "non-finite Newton correction",
+    4: "velocity projection stalled at {value:.3g}",
+    5: "acceleration projection stalled at {value:.3g}",
+    6: "arithmetic error: tangent factorisation failed: gbtrf info = {value:.0f}",
+    7: "arithmetic error: band solve failed: gbtrs info = {value:.0f}",
+    8: "a kernel failed with code {value:.0f}",
+}
+#: longest run of steps that start with a fresh factorisation after reuse failed (as
+#: :attr:`~.tangent.Tangent.max_backoff`)
+MAX_BACKOFF = 32
+
+
+# ---- evaluations -------------------------------------------------------------------------
+@njit(cache=True)
+def evaluate(evaluation, s, d):
+    """Fill ``d`` from the source ``s`` (:class:`~.compiled_terms.Evaluation`); the kernel's
+    return code (0: done)."""
+    header, arg, res, inputs, outputs, iw, w, gather, scatter, dest, source, coef, const = (
+        evaluation
+    )
+    for i in range(d.size):
+        d[i] = const[i]
+    for k in range(dest.size):
+        d[dest[k]] += coef[k] * s[source[k]]
+    for block in range(header[1]):
+        for j in range(inputs.size):
+            inputs[j] = s[gather[block, j]]
+        status = casadi_call(
+            header[0], arg.ctypes.data, res.ctypes.data, iw.ctypes.data, w.ctypes.data
+        )
+        if status != 0:
+            return status
+        for j in range(outputs.size):
+            m = scatter[block, j]
+            if m >= 0:
+                d[m] += outputs[j]
+    return 0
+
+
+@njit(cache=True)
+def _max_abs(x):
+    m = 0.0
+    for v in x:
+        a = abs(v)
+        if a > m or a != a:
+            m = a if a == a else math.inf
+    return m
+
+
+@njit(cache=True)
+def _csr_product(indptr, indices, data, x, out):
+    """out = A x for A in CSR (summed row by row in storage order, as SciPy's csr_matvec)."""
+    for i in range(indptr.size - 1):
+        total = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            total += data[k] * x[indices[k]]
+        out[i] = total
+
+
+@njit(cache=True)
+def _weight_product(indptr, indices, take, W, x, out):
+    """out = W x for W's values on the tangent's union pattern and W's own CSR pattern
+    (``take``: each entry's place in the union); the union's other entries hold W's exact
+    zeros, so the sums are those of the product on the union."""
+    for i in range(indptr.size - 1):
+        total = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            total += W[take[k]] * x[indices[k]]
+        out[i] = total
+
+
+@njit(cache=True)
+def _csr_transpose_product(indptr, indices, data, y, out):
+    """out = Aᵀ y for A in CSR with sorted rows: each entry of out summed over the rows in
+    increasing order, as SciPy's csr_matvec of Aᵀ in CSR."""
+    out[:] = 0.0
+    for i in range(indptr.size - 1):
+        for k in range(indptr[i], indptr[i + 1]):
+            out[indices[k]] += data[k] * y[i]
+
+
+@njit(cache=True)
+def _load(s, n_q, n_c, q, qd, qdd, lam):
+    """The state's part of the source vector s = [q | q̇ | q̈ | λ* | …]."""
+    s[:n_q] = q
+    s[n_q : 2 * n_q] = qd
+    s[2 * n_q : 3 * n_q] = qdd
+    s[3 * n_q : 3 * n_q + n_c] = lam
+
+
+# ---- the tangent ---------------------------------------------------------------------------
+@njit(cache=True)
+def _factorise(pattern, work, jacobian, dt, abar, lapack):
+    """Assemble f_q = W + (Δt²/4)(∂(M q̈)/∂q + H) + Φ_qᵀ ᾱ Φ_q (:mod:`~.ali3p`) into band
+    storage, keeping W = M + (Δt/2) C_t + (Δt²/4) K_t for the projections, and factorise it.
+    The terms are summed entry by entry in the order M, ∂Q/∂q̇, ∂Q/∂q | ∂(M q̈)/∂q, H (as
+    :class:`~.tangent.TangentPattern`). Returns gbtrf's info."""
+    jp, jj, maps, ranges, pen_pos, band_flat, wp, wj, wtake, sizes = pattern
+    d_tan, W, E, P, ab, pivots, scratch = (
+        work[2],
+        work[5],
+        work[6],
+        work[7],
+        work[8],
+        work[9],
+        work[10],
+    )
+    h = 0.25 * dt * dt
+    weights = (1.0, -0.5 * dt, -h, h, h)  # M, dQ_dqd, dQ_dq | dMa_dq, H
+    W[:] = 0.0
+    E[:] = 0.0
+    P[:] = 0.0
+    for term in range(5):
+        c = weights[term]
+        for j in range(ranges[term, 0], ranges[term, 1]):
+            if term < 3:
+                W[maps[j]] += c * d_tan[j]
+            else:
+                E[maps[j]] += c * d_tan[j]
+    # Φ_qᵀ ᾱ Φ_q row by row of Φ_q: entry (a, b) += Φ_ka (ᾱ_k Φ_kb)
+    p = 0
+    for k in range(jp.size - 1):
+        for a in range(jp[k], jp[k + 1]):
+            for b in range(jp[k], jp[k + 1]):
+                P[pen_pos[p]] += jacobian[a] * (abar[k] * jacobian[b])
+                p += 1
+    ab[:] = 0.0
+    for e in range(W.size):
+        ab[band_flat[e]] = W[e] + E[e] + P[e]
+    return band_factorise(lapack[0], ab, sizes[0], sizes[2], sizes[3], pivots, scratch)
+
+
+@njit(cache=True)
+def _solve(work, sizes, lapack, rhs, x):
+    """x = f_q⁻¹ rhs with the kept factorisation; gbtrs's info."""
+    ab, pivots, scratch, trans = work[8], work[9], work[10], work[11]
+    x[:] = rhs
+    return band_solve(lapack[1], ab, sizes[0], sizes[2], sizes[3], pivots, x, scratch, trans)
+
+
+@njit(cache=True)
+def _project(pattern, work, lapack, jacobian, f, v, b, abar, tol, max_iterations, sigma):
+    """Solve W v + Φ_qᵀ σ = f, Φ_q v + b = 0 by the augmented-Lagrangian iteration
+    preconditioned by the factorised tangent (:func:`~.linalg.augmented_projection`), v and
+    σ in place. Returns (iterations, max|Φ_q v + b|, converged, gbtrs info)."""
+    jp, jj, maps, ranges, pen_pos, band_flat, wp, wj, wtake, sizes = pattern
+    c, Wv, rhs, dv = work[12], work[14], work[15], work[16]
+    _csr_product(jp, jj, jacobian, v, c)
+    c += b
+    residual = _max_abs(c)
+    for iteration in range(1, max_iterations + 1):
+        _weight_product(wp, wj, wtake, work[5], v, Wv)
+        for k in range(c.size):
+            c[k] = sigma[k] + abar[k] * c[k]
+        _csr_transpose_product(jp, jj, jacobian, c, rhs)
+        for i in range(v.size):
+            rhs[i] = (Wv[i] + rhs[i]) - f[i]
+        info = _solve(work, sizes, lapack, rhs, dv)
+        if info != 0:
+            return iteration, residual, False, info
+        v -= dv
+        _csr_product(jp, jj, jacobian, v, c)
+        c += b
+        for k in range(c.size):
+            sigma[k] = sigma[k] + abar[k] * c[k]
+        residual = _max_abs(c)
+        if residual <= tol and _max_abs(dv) <= tol:
+            return iteration, residual, True, 0
+    return max_iterations, residual, False, 0
+
+
+# ---- the step ------------------------------------------------------------------------------
+@njit(cache=True)
+def compiled_step(
+    evaluations, pattern, work, tangent_state, tangent_dt, lapack,
+    q_n, qd_n, qdd_n, lam_n, step_data, dt, alpha, tolerances, limits,
+    q, qd, qdd, lam, report,
+):  # fmt: skip
+    """One trapezoidal ALi3-P step of size ``dt`` (:func:`~.ali3p.step`), the new state
+    written into q, q̇, q̈, λ*.
+
+    ``tangent_state`` = [factorisation valid, factorisations, back-off, fresh steps due],
+    ``tangent_dt`` = [Δt of the factorisation]; ``tolerances`` = [position, constraint,
+    velocity, acceleration, contraction limit]; ``limits`` = [Newton, projection iterations].
+    ``report`` ← [status (0: done, else a key of :data:`FAILURES`), iterations,
+    factorisations, projection iterations, max|Φ|, velocity residual, acceleration
+    residual, last max|Δq|, the failure's value].
+    """
+    residual_terms, tangent_terms, time_terms, acceleration_terms = evaluations
+    sizes = pattern[9]
+    n_q, n_c = sizes[0], sizes[1]
+    s, d_res, d_tan, d_time, d_acc = work[0], work[1], work[2], work[3], work[4]
+    r, dq, y, back_q, augmented, back_r, sigma_v, sigma_a, back_lam = (
+        work[17],
+        work[18],
+        work[19],
+        work[20],
+        work[21],
+        work[22],
+        work[23],
+        work[24],
+        work[25],
+    )
+    f, Phi, jacobian = d_res[:n_q], d_res[n_q : n_q + n_c], d_res[n_q + n_c :]
+    position_tol, constraint_tol = tolerances[0], tolerances[1]
+    contraction_limit = tolerances[4]
+    max_iterations = limits[0]
+    s[3 * n_q + n_c : 3 * n_q + n_c + step_data.size] = step_data
+    h = 0.25 * dt * dt
+    c1 = 2.0 / dt
+    c2 = 4.0 / (dt * dt)
+    qd_hat = -c1 * q_n - qd_n
+    qdd_hat = -c2 * q_n - (4.0 / dt) * qd_n - qdd_n
+    q[:] = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
+    lam[:] = lam_n
+    valid = tangent_state[0] != 0
+    if tangent_dt[0] != dt:
+        valid = False
+    elif tangent_state[3] > 0:
+        tangent_state[3] -= 1
+        valid = False
+    reused = valid
+    factorisations = tangent_state[1]
+    iterations = 0
+    dq_norm = phi_norm = r_norm_back = back_r_norm = math.inf
+    fresh = False
+    slow = False
+    status = 0
+    value = 0.0
+    while True:
+        for i in range(n_q):
+            qd[i] = c1 * q[i] + qd_hat[i]
+            qdd[i] = c2 * q[i] + qdd_hat[i]
+        _load(s, n_q, n_c, q, qd, qdd, lam)
+        code = evaluate(residual_terms, s, d_res)
+        if code != 0:
+            status, value = 8, code
+            break
+        phi_norm = _max_abs(Phi)
+        if iterations:
+            for k in range(n_c):
+                lam[k] = lam[k] + alpha[k] * Phi[k]
+            if dq_norm <= position_tol and phi_norm <= constraint_tol:
+                break
+        if iterations == max_iterations:
+            status = 1
+            break
+        if slow:
+            valid = False
+        for k in range(n_c):
+            augmented[k] = lam[k] + alpha[k] * Phi[k]
+        _csr_transpose_product(pattern[0], pattern[1], jacobian, augmented, y)
+        for i in range(n_q):
+            r[i] = h * (f[i] + y[i])
+        r_norm = _max_abs(r)
+        if not math.isfinite(r_norm):
+            status = 2
+            break
+        if not fresh and r_norm > r_norm_back:
+            # a factorisation from an earlier step made things worse: back to the last
+            # iterate (its Φ_q evaluated again) and a fresh tangent there
+            q[:] = back_q
+            for i in range(n_q):
+                qd[i] = c1 * q[i] + qd_hat[i]
+                qdd[i] = c2 * q[i] + qdd_hat[i]
+            lam[:] = back_lam
+            r[:] = back_r
+            r_norm = back_r_norm
+            _load(s, n_q, n_c, q, qd, qdd, lam)
+            code = evaluate(residual_terms, s, d_res)
+            if code != 0:
+                status, value = 8, code
+                break
+            dq_norm, slow = math.inf, False
+            valid = False
+        back_q[:] = q
+        back_lam[:] = lam
+        back_r[:] = r
+        back_r_norm = r_norm
+        r_norm_back = r_norm
+        if not valid:
+            _load(s, n_q, n_c, q, qd, qdd, lam)
+            code = evaluate(tangent_terms, s, d_tan)
+            if code != 0:
+                status, value = 8, code
+                break
+            info = _factorise(pattern, work, jacobian, dt, h * alpha, lapack)
+            if info != 0:
+                status, value = 6, info
+                break
+            valid = True
+            tangent_state[1] += 1
+            tangent_dt[0] = dt
+            fresh = True
+        info = _solve(work, sizes, lapack, r, dq)
+        if info != 0:
+            status, value = 7, info
+            break
+        q -= dq
+        iterations += 1
+        previous, dq_norm = dq_norm, _max_abs(dq)
+        if not math.isfinite(dq_norm):
+            status = 3
+            break
+        # slow: renew the tangent at the next iterate (unless that one has converged)
+        slow = position_tol < dq_norm and dq_norm > contraction_limit * previous
+    tangent_state[0] = 1 if valid else 0
+    report[1] = iterations
+    report[7] = dq_norm
+    report[4] = phi_norm
+    if status != 0:
+        report[0] = status
+        report[2] = tangent_state[1] - factorisations
+        report[8] = value
+        return
+    if reused and tangent_state[1] == factorisations:
+        tangent_state[2] = 1
+    elif reused:
+        tangent_state[3] = tangent_state[2]
+        tangent_state[2] = min(2 * tangent_state[2], MAX_BACKOFF)
+    abar = h * alpha
+    # velocities onto Φ_q q̇ + Φ_t = 0, accelerations onto Φ_q q̈ + γ = 0, in the metric W
+    code = evaluate(time_terms, s, d_time)
+    if code != 0:
+        report[0], report[8] = 8, code
+        report[2] = tangent_state[1] - factorisations
+        return
+    _weight_product(pattern[6], pattern[7], pattern[8], work[5], qd, y)
+    n_velocity, velocity_residual, ok, info = _project(
+        pattern, work, lapack, jacobian, y.copy(), qd, d_time, abar, tolerances[2], limits[1],
+        sigma_v,
+    )  # fmt: skip
+    report[5] = velocity_residual
+    if info != 0 or not ok:
+        report[0], report[8] = (7, info) if info != 0 else (4, velocity_residual)
+        report[2] = tangent_state[1] - factorisations
+        return
+    _load(s, n_q, n_c, q, qd, qdd, lam)
+    code = evaluate(acceleration_terms, s, d_acc)
+    if code != 0:
+        report[0], report[8] = 8, code
+        report[2] = tangent_state[1] - factorisations
+        return
+    _weight_product(pattern[6], pattern[7], pattern[8], work[5], qdd, y)
+    n_acceleration, acceleration_residual, ok, info = _project(
+        pattern, work, lapack, jacobian, y.copy(), qdd, d_acc, abar, tolerances[3], limits[1],
+        sigma_a,
+    )  # fmt: skip
+    report[6] = acceleration_residual
+    report[2] = tangent_state[1] - factorisations
+    report[3] = n_velocity + n_acceleration
+    if info != 0 or not ok:
+        report[0], report[8] = (7, info) if info != 0 else (5, acceleration_residual)
+        return
+    report[0] = 0
+
+
+# ---- the Python side -------------------------------------------------------------------------
+#: the tangent's terms in the order they are summed, and their weights' meaning (f_q above)
+TERM_ORDER = ("M", "dQ_dqd", "dQ_dq", "dMa_dq", "H")
+
+
+class CompiledStepper:
+    """The compiled step of one system: its plan's patterns, the band geometry of f_q, and the
+    working storage (the factorisation, W and the projections' multipliers kept across steps).
+
+    Mutable working storage of one run, like :class:`~.tangent.Tangent` (which owns one).
+
+    Raises
+    ------
+    ValueError
+        if f_q's pattern does not suit band storage (:meth:`~.linalg.BandedLU.suits`).
+    """
+
+    def __init__(self, plan: CompiledPlan) -> None:
+        self.plan = plan
+        lay = plan.layout
+        n, n_c = lay.n_q, lay.n_c
+        jp = np.asarray(plan.jacobian_indptr, dtype=np.int64)
+        jj = np.asarray(plan.jacobian_indices, dtype=np.int64)
+        terms = [plan.tangent_terms[name] for name in TERM_ORDER]
+        term_keys = [term.keys(n) for term in terms]
+        pair_keys = [
+            (jj[jp[k] : jp[k + 1], None] * n + jj[None, jp[k] : jp[k + 1]]).ravel()
+            for k in range(n_c)
+        ]
+        penalty_keys = np.concatenate(pair_keys)
+        union = np.unique(np.concatenate([*term_keys, penalty_keys]))
+        rows, cols = np.divmod(union, n)
+        w_keys = np.unique(np.concatenate(term_keys[:3]))  # W = M + (Δt/2) C_t + (Δt²/4) K_t
+        w_rows, w_cols = np.divmod(w_keys, n)
+        if not BandedLU.suits(rows, cols, n):
+            raise ValueError("the compiled step needs a tangent that suits band storage")
+        band = BandedLU(rows, cols, n)
+        ldab = 2 * band.kl + band.ku + 1
+        maps = np.zeros(plan.tangent.size, dtype=np.int64)
+        ranges = np.zeros((len(terms), 2), dtype=np.int64)
+        for i, (term, keys) in enumerate(zip(terms, term_keys, strict=True)):
+            ranges[i] = term.offset, term.offset + term.nnz
+            maps[term.offset : term.offset + term.nnz] = np.searchsorted(union, keys)
+        if np.any(np.diff(ranges, axis=0)[:, 0] < 0) or ranges[0, 0] != 0:
+            raise ValueError(f"the tangent's terms must be stored in the order {TERM_ORDER}")
+        self._pattern = (
+            jp, jj, maps, ranges, np.searchsorted(union, penalty_keys).astype(np.int64),
+            ((band.kl + band.ku + rows - cols) + cols * ldab).astype(np.int64),
+            np.concatenate([[0], np.cumsum(np.bincount(w_rows, minlength=n))]).astype(np.int64),
+            w_cols.astype(np.int64), np.searchsorted(union, w_keys).astype(np.int64),
+            np.array([n, n_c, band.kl, band.ku, ldab], dtype=np.int64),
+        )  # fmt: skip
+        self._evaluations = (
+            plan.residual.packed(), plan.tangent.packed(),
+            plan.constraint_time_derivative.packed(), plan.acceleration_terms.packed(),
+        )  # fmt: skip
+        source = np.zeros(lay.size)
+        source[lay.constant :] = plan.constants
+        u = union.size
+        vector = lambda size: np.zeros(size)  # noqa: E731
+        self._work = (
+            source, vector(plan.residual.size), vector(plan.tangent.size),
+            vector(n_c), vector(n_c), vector(u), vector(u), vector(u), vector(ldab * n),
+            np.zeros(n, dtype=np.int32), np.zeros(8, dtype=np.int32), transpose_flag(),
+            vector(n_c), vector(n_c), vector(n), vector(n), vector(n),
+            vector(n), vector(n), vector(n), vector(n), vector(n_c), vector(n),
+            vector(n_c), vector(n_c), vector(n_c),
+        )  # fmt: skip
+        self._lapack = np.array([lapack_address("dgbtrf"), lapack_address("dgbtrs")])
+        #: [factorisation valid, factorisations, back-off, fresh steps due]
+        self._tangent_state = np.array([0, 0, 1, 0], dtype=np.int64)
+        self._tangent_dt = np.array([np.nan])
+        self._report = np.zeros(9)
+        #: the last options object seen and its arrays (:meth:`_settings`)
+        self._options: tuple | None = None
+
+    @property
+    def factorisations(self) -> int:
+        """Factorisations made so far."""
+        return int(self._tangent_state[1])
+
+    def invalidate(self) -> None:
+        """Ask for a new factorisation at the next step."""
+        self._tangent_state[0] = 0
+
+    def _settings(self, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(α per constraint, tolerances, limits) of ``options`` as the compiled step takes
+        them (kept for the last options object seen)."""
+        if self._options is None or self._options[0] is not options:
+            n_c = self.plan.layout.n_c
+            alpha = np.ascontiguousarray(
+                np.broadcast_to(np.asarray(options.alpha, dtype=float), (n_c,))
+            )
+            tolerances = np.array([
+                options.position_tol, options.constraint_tol, options.velocity_tol,
+                options.acceleration_tol, options.contraction_limit,
+            ])  # fmt: skip
+            limits = np.array([options.max_iterations, options.max_projection_iterations])
+            self._options = (options, (alpha, tolerances, limits))
+        return self._options[1]
+
+    def step(self, state, dt: float, options) -> tuple:
+        """One step of size ``dt`` from ``state`` (:func:`~.ali3p.step`): the new (q, q̇, q̈,
+        λ*) and the step's report (:func:`compiled_step`), or a failure: (None, (reason,
+        iterations, last max|Δq|, max|Φ|))."""
+        alpha, tolerances, limits = self._settings(options)
+        q, qd, qdd = np.empty_like(state.q), np.empty_like(state.q), np.empty_like(state.q)
+        lam = np.empty_like(state.lam)
+        report = self._report
+        compiled_step(
+            self._evaluations, self._pattern, self._work, self._tangent_state,
+            self._tangent_dt, self._lapack, state.q, state.qd, state.qdd, state.lam,
+            self.plan.step_data(state.t + dt), dt, alpha, tolerances, limits,
+            q, qd, qdd, lam, report,
+        )  # fmt: skip
+        status = int(report[0])
+        if status:
+            reason = FAILURES[status].format(value=report[8])
+            return None, (reason, int(report[1]), float(report[7]), float(report[4]))
+        return (q, qd, qdd, lam), report.copy()

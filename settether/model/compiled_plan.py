@@ -1,0 +1,221 @@
+"""The tether's terms for the compiled ALi3-P step (:mod:`settether.integrator.compiled_terms`).
+
+The same algebra as :meth:`~settether.model.system.TetherSystem.newton_terms` and
+:meth:`~settether.model.system.TetherSystem.tangent_terms`, written as index maps once:
+
+- Newton residual: the fused ``newton`` kernel on every substructure (x_i, ẋ_i, ẍ_i, a_ref,i,
+  f(t), y_i) → M q̈ − Q on x_i, Φ_i and Φ_y,i; the contactor's M_disk p̈_n on p_n and the
+  drive's p_0 − p_0(t) as linear parts, its Jacobian's ones as constants;
+- tangent: the fused ``tangent`` kernel (the same inputs and λ_i) → M, ∂Q/∂q, ∂Q/∂q̇,
+  ∂(M q̈)/∂q on the x-blocks, Σ λ_k ∂²Φ_k/∂y² on the y-blocks; M_disk as a constant;
+- Φ_t = [−ṗ_0(t), 0] and γ = [−p̈_0(t), γ_1 … γ_n] (``constraint_terms`` kernel).
+
+The step data are [p_0(t), ṗ_0(t), p̈_0(t), f(t)] (39 values); the constants a_ref.
+Φ_q is held on its structurally nonzero entries (the kernels' Φ_y blocks are stored dense):
+they are found by evaluating Φ_q at random configurations, an entry nonzero at none of them
+being a structural zero of the analytic constraints (the test compares them with the
+symbolic sparsity of ∂Φ/∂y).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import casadi as ca
+import numpy as np
+
+from settether.integrator.compiled_terms import (
+    BlockKernel,
+    CompiledPlan,
+    Evaluation,
+    SourceLayout,
+    TangentTerm,
+)
+from settether.model import drive
+from settether.model.layout import SECTION, BlockPattern
+
+__all__ = ["tether_plan"]
+
+#: step data: p_0, ṗ_0, p̈_0 (12 each) and the drag f (3)
+STEP_DATA = 3 * SECTION + 3
+#: random configurations at which Φ_q is evaluated to find its structural zeros
+PROBES = 3
+
+
+def tether_plan(system) -> CompiledPlan | None:
+    """The :class:`CompiledPlan` of a :class:`~settether.model.system.TetherSystem`, or None
+    when its kernels are not compiled C (the SX fallback has no addresses)."""
+    kernels = system.kernels
+    if not kernels.compiled:
+        return None
+    lay = system.layout
+    n, b, n_q, n_c, n_a = lay.n, lay.b, lay.n_q, lay.n_c, lay.n_a
+    src = SourceLayout(n_q=n_q, n_c=n_c, n_step=STEP_DATA, n_constant=n_a * n)
+    blocks = np.arange(n)
+    x_index = blocks[:, None] * b + np.arange(b)[None, :]  # (n, b) into q
+    y_index = blocks[:, None] * b + np.arange(b + SECTION)[None, :]  # (n, b + 12)
+    a_ref = src.constant + blocks[:, None] * n_a + np.arange(n_a)[None, :]
+    drag = np.broadcast_to(src.step + 3 * SECTION + np.arange(3), (n, 3))
+    lam_i = src.lam + SECTION * (1 + blocks[:, None]) + np.arange(SECTION)[None, :]
+    step_inputs = [x_index, x_index + src.qd, x_index + src.qdd, a_ref, drag, y_index]
+
+    def kernel(name: str, gather: list[np.ndarray], scatter: list[np.ndarray]) -> BlockKernel:
+        record = kernels.records[name]
+        return BlockKernel(
+            library=ctypes.CDLL(record.path),
+            name=name,
+            function=ca.external(name, record.path),
+            gather=np.hstack(gather),
+            scatter=np.hstack(scatter),
+        )
+
+    # Φ_q on its structural pattern, and where each kernel Φ_y entry lands in it
+    structural = _structural_jacobian(system)
+    J = system._jacobian_pattern
+    # J's values are a permutation of its data (drive ones, then the Φ_y outputs): the CSR
+    # slot of every datum, whether it is kept, and its slot in the reduced pattern
+    slot = np.argsort(J.values(np.arange(J.rows.size, dtype=float)).astype(np.int64))
+    keep = structural[slot]
+    datum_slot = (np.cumsum(structural) - 1)[slot]
+    reduced_indptr = np.concatenate([[0], np.cumsum(_row_counts(J, structural))])
+    reduced_indices = J._indices[structural]
+    jac_at = src.n_q + n_c  # the residual destination: [f | Φ | Φ_q values]
+    phi_y_slot = np.where(keep[SECTION:], datum_slot[SECTION:], -1)
+    phi_y_scatter = _block_scatter(
+        phi_y_slot + jac_at, (SECTION, b + SECTION), n, keep=phi_y_slot >= 0
+    )
+    residual = Evaluation(
+        size=jac_at + int(structural.sum()),
+        **_linear(
+            # contactor: f[p_n] = M_disk p̈_n; drive: Φ_drive = p_0 − p_0(t)
+            [
+                (lay.tip.start + r, src.qdd + lay.tip.start + c, system.disk_mass[r, c])
+                for r in range(SECTION)
+                for c in range(SECTION)
+                if system.disk_mass[r, c] != 0
+            ]
+            + [(n_q + k, k, 1.0) for k in range(SECTION)]
+            + [(n_q + k, src.step + k, -1.0) for k in range(SECTION)]
+        ),  # fmt: skip
+        constant=_constant(jac_at + int(structural.sum()), jac_at + datum_slot[:SECTION], 1.0),
+        kernel=kernel(
+            "newton",
+            step_inputs,
+            [
+                x_index,  # r on x_i
+                n_q + SECTION * (1 + blocks[:, None]) + np.arange(SECTION)[None, :],
+                phi_y_scatter,
+            ],
+        ),
+    )
+    # the tangent's terms on the system's own CSR patterns, in the order M, ∂Q/∂q̇, ∂Q/∂q,
+    # ∂(M q̈)/∂q, H (compiled_step.TERM_ORDER)
+    patterns = {
+        "M": system._mass_pattern,
+        "dQ_dqd": system._x_pattern,
+        "dQ_dq": system._x_pattern,
+        "dMa_dq": system._x_pattern,
+        "H": system._y_pattern,
+    }
+    offsets, terms, start = {}, {}, 0
+    for name, pattern in patterns.items():
+        offsets[name] = start
+        terms[name] = TangentTerm(offset=start, indptr=pattern._indptr, indices=pattern._indices)
+        start += pattern.nnz
+    x_scatter = {
+        name: _block_scatter(offsets[name] + patterns[name]._inverse[: n * b * b], (b, b), n)
+        for name in ("M", "dQ_dq", "dQ_dqd", "dMa_dq")
+    }
+    disk = offsets["M"] + system._mass_pattern._inverse[n * b * b :]
+    tangent = Evaluation(
+        size=start,
+        constant=_constant(start, disk, system.disk_mass.ravel()),
+        kernel=kernel(
+            "tangent",
+            [*step_inputs, lam_i],
+            [
+                x_scatter["M"],
+                x_scatter["dQ_dq"],
+                x_scatter["dQ_dqd"],
+                x_scatter["dMa_dq"],
+                _block_scatter(offsets["H"] + patterns["H"]._inverse, (b + SECTION,) * 2, n),
+            ],
+        ),  # fmt: skip
+    )
+    time_terms = Evaluation(
+        size=n_c, **_linear([(k, src.step + SECTION + k, -1.0) for k in range(SECTION)])
+    )
+    acceleration = Evaluation(
+        size=n_c,
+        **_linear([(k, src.step + 2 * SECTION + k, -1.0) for k in range(SECTION)]),
+        kernel=kernel(
+            "constraint_terms",
+            [y_index, y_index + src.qd],
+            [SECTION * (1 + blocks[:, None]) + np.arange(SECTION)[None, :]],
+        ),
+    )
+    spin, force = system.scenario.spin, system.scenario.drag.force
+
+    def step_data(t: float) -> np.ndarray:
+        return np.concatenate([drive.section_motion(spin, t), np.ravel(force(t))])
+
+    return CompiledPlan(
+        layout=src,
+        residual=residual,
+        tangent=tangent,
+        tangent_terms=terms,
+        constraint_time_derivative=time_terms,
+        acceleration_terms=acceleration,
+        jacobian_indptr=reduced_indptr,
+        jacobian_indices=reduced_indices,
+        step_data=step_data,
+        constants=system.a_ref.T.ravel(),
+    )
+
+
+def _block_scatter(
+    positions: np.ndarray, shape: tuple[int, int], n: int, keep: np.ndarray | None = None
+) -> np.ndarray:
+    """(n, rows·cols): the destination of each entry of block i's column-major output, from
+    ``positions`` given in the mapped output's C order (rows, n·cols) (BlockPattern's data
+    order); entries not kept go to −1."""
+    rows, cols = shape
+    values = np.asarray(positions)
+    if keep is not None:
+        values = np.where(keep, values, -1)
+    # C-order datum (j, i·cols + k) → block i, column-major slot k·rows + j
+    return values.reshape(rows, n, cols).transpose(1, 2, 0).reshape(n, rows * cols)
+
+
+def _linear(entries: list[tuple[int, int, float]]) -> dict[str, np.ndarray]:
+    """An :class:`Evaluation`'s linear part from (destination, source, coefficient) triples."""
+    if not entries:
+        return {}
+    dest, source, coefficient = zip(*entries, strict=True)
+    return {
+        "dest": np.array(dest, dtype=np.int64),
+        "source": np.array(source, dtype=np.int64),
+        "coefficient": np.array(coefficient, dtype=float),
+    }
+
+
+def _constant(size: int, positions: np.ndarray, values) -> np.ndarray:
+    out = np.zeros(size)
+    out[np.asarray(positions)] = values
+    return out
+
+
+def _structural_jacobian(system) -> np.ndarray:
+    """Which stored entries of Φ_q (CSR storage order) are structurally nonzero."""
+    rng = np.random.default_rng(0)
+    q = np.zeros(system.n_coordinates)
+    nonzero = np.zeros(system._jacobian_pattern.nnz, dtype=bool)
+    for _ in range(PROBES):
+        q = rng.standard_normal(system.n_coordinates)
+        nonzero |= system.constraint_jacobian(q, 0.0).data != 0.0
+    return nonzero
+
+
+def _row_counts(pattern: BlockPattern, kept: np.ndarray) -> np.ndarray:
+    rows = np.repeat(np.arange(pattern.size[0]), np.diff(pattern._indptr))
+    return np.bincount(rows[kept], minlength=pattern.size[0])

@@ -1,0 +1,160 @@
+"""The compiled ALi3-P step (settether.integrator.compiled_step) on the tether's plan
+(settether.model.compiled_plan): its evaluations equal the fused terms, its Φ_q pattern is the
+symbolic sparsity of the constraints, and its steps are the Python step's, decision for
+decision, to round-off.
+"""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from derivation.kernels import constraint_residuals
+from settether import api
+from settether.integrator import ConvergenceError, Tangent, consistent_initial_state, step
+from settether.integrator.compiled_step import CompiledStepper, evaluate
+from settether.integrator.compiled_terms import CompiledTerms
+from settether.model.config import integrator_options
+from settether.model.layout import SECTION
+from settether.model.run import build_system
+
+#: round-off agreement, relative to each output's largest entry
+RTOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def case():
+    # drag on (its Jacobian enters the tangent), Kelvin–Voigt damping, 3 substructures (two
+    # shared sections), spun up over 4 s so that the drive's time terms are nonzero
+    scenario = api.load(
+        "quick",
+        [
+            "ffrf.substructures=3",
+            "drag.enabled=true",
+            "drag.force_per_length=1e-3",
+            "damping.law='kelvin-voigt'",
+            "spin.ramp_time=4",
+            "solver.t_end=1",
+        ],
+    )
+    system, q0 = build_system(scenario)
+    options = integrator_options(scenario, system, q0)
+    return scenario, system, q0, options
+
+
+def close(got, want):
+    scale = max(np.abs(want).max(), np.finfo(float).tiny)
+    assert np.abs(got - want).max() <= RTOL * scale, np.abs(got - want).max() / scale
+
+
+def source_of(plan, q, qd, qdd, lam, t):
+    return np.concatenate([q, qd, qdd, lam, plan.step_data(t), plan.constants])
+
+
+def test_plan_evaluations_equal_the_fused_terms(case):
+    _, system, q0, _ = case
+    assert isinstance(system, CompiledTerms)
+    plan = system.compiled_plan()
+    stepper = CompiledStepper(plan)
+    rng = np.random.default_rng(3)
+    q = q0 + 1e-3 * rng.standard_normal(q0.size)
+    qd, qdd = rng.standard_normal(q0.size), rng.standard_normal(q0.size)
+    lam, t = rng.standard_normal(system.n_constraints), 0.4
+    s = source_of(plan, q, qd, qdd, lam, t)
+    residual, tangent, time_terms, acceleration = stepper._evaluations
+    n_q, n_c = system.n_coordinates, system.n_constraints
+
+    d = np.zeros(plan.residual.size)
+    assert evaluate(residual, s, d) == 0
+    f, Phi, full = system.newton_terms(q, qd, qdd, t)
+    close(d[:n_q], f)
+    close(d[n_q : n_q + n_c], Phi)
+    reduced = plan.jacobian_pattern()
+    reduced.data = d[n_q + n_c :]
+    close(reduced.toarray(), system.constraint_jacobian(q, t).toarray())
+
+    d = np.zeros(plan.tangent.size)
+    assert evaluate(tangent, s, d) == 0
+    for name, values in system.tangent_terms(q, qd, qdd, t, lam).items():
+        term = plan.tangent_terms[name]
+        close(d[term.offset : term.offset + term.nnz], values)
+
+    d = np.zeros(n_c)
+    assert evaluate(time_terms, s, d) == 0
+    close(d, system.constraint_time_derivative(q, t))
+    assert evaluate(acceleration, s, d) == 0
+    close(d, system.constraint_acceleration_terms(q, qd, t))
+
+
+def test_jacobian_pattern_is_the_symbolic_sparsity(case):
+    """The structural zeros found by probing are those of ∂Φ/∂y in the SX expressions."""
+    _, system, _, _ = case
+    lay = system.layout
+    y = ca.SX.sym("y", lay.b + SECTION)
+    symbolic = ca.jacobian(constraint_residuals(y, system.kernels.data.length), y).sparsity()
+    block = np.zeros((SECTION, lay.b + SECTION), dtype=bool)
+    rows, cols = symbolic.get_triplet()
+    block[rows, cols] = True
+    expected = np.zeros((lay.n_c, lay.n_q), dtype=bool)
+    expected[np.arange(SECTION), np.arange(SECTION)] = True  # the drive's identity
+    for i in range(lay.n):
+        expected[SECTION * (1 + i) : SECTION * (2 + i), lay.b * i : lay.b * i + block.shape[1]] = (
+            block
+        )
+    found = system.compiled_plan().jacobian_pattern().toarray() != 0
+    np.testing.assert_array_equal(found, expected)
+
+
+class FusedOnly:
+    """The same tether without its compiled plan: the Python step on the fused terms."""
+
+    def __init__(self, system):
+        self._system = system
+
+    def __getattr__(self, name):
+        if name == "compiled_plan":
+            raise AttributeError(name)
+        return getattr(self._system, name)
+
+
+def run_steps(target, initial, options, count):
+    tangent, state, work = Tangent(), initial, []
+    for _ in range(count):
+        state, report = step(target, state, options.dt, options, tangent)
+        work.append((report.iterations, report.factorisations, report.projection_iterations))
+    return state, work, tangent
+
+
+def test_compiled_steps_equal_the_python_steps(case):
+    """40 steps of the spin-up (several factorisations a step): the same Newton iterations,
+    factorisations (the reuse and its back-off included) and projection iterations; the state
+    equal to round-off."""
+    scenario, system, q0, options = case
+    initial = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+    compiled, compiled_work, tangent = run_steps(system, initial, options, 40)
+    python, python_work, _ = run_steps(FusedOnly(system), initial, options, 40)
+    assert tangent.compiled_of(system) is not None
+    assert compiled_work == python_work
+    close(compiled.q, python.q)
+    assert np.abs(compiled.qd - python.qd).max() <= options.velocity_tol
+    assert np.abs(compiled.qdd - python.qdd).max() <= options.acceleration_tol
+    # λ* is fixed only to α·max|Φ| at convergence (its update is αΦ per iteration, Φ within
+    # round-off of zero): the constraint forces Φ_qᵀλ* of the fused and the protocol paths
+    # differ by 5.2e-4 of their largest here, the compiled path's by 3.4e-4
+    J = system.constraint_jacobian(compiled.q, compiled.t)
+    forces, reference = J.T @ compiled.lam, J.T @ python.lam
+    assert np.abs(forces - reference).max() <= 2e-3 * np.abs(reference).max()
+
+
+def test_a_failing_compiled_step_fails_as_the_python_step(case):
+    scenario, system, q0, options = case
+    initial = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+    strict = options.__class__(
+        **{**{k: getattr(options, k) for k in options.__dataclass_fields__}, "max_iterations": 1}
+    )
+    failures = []
+    for target in (system, FusedOnly(system)):
+        with pytest.raises(ConvergenceError) as failure:
+            step(target, initial, 0.5, strict, Tangent())
+        failures.append((failure.value.reason, failure.value.iterations))
+    assert failures[0] == failures[1]
+    assert failures[0][0] == "Newton did not converge"
