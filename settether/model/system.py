@@ -227,7 +227,7 @@ class TetherSystem:
         """q̇ᵀ C q̇ = −q̇ᵀ Q_d ≥ 0, the rate of internal dissipation, W: Q_d = −C ȧ with the
         constant C of the kernels (eq. 20), summed over the substructures' ȧ_i."""
         rates = self.layout.local_x(qd)[SECTION:]
-        return float(np.einsum("ai,ab,bi->", rates, self.kernels.data.damping, rates))
+        return float(np.sum(rates * (self.kernels.data.damping @ rates)))
 
     def external_power(self, q: np.ndarray, qd: np.ndarray, t: float) -> float:
         """q̇ᵀ Q_f, the power of the drag, W (zero when the drag is off)."""

@@ -100,3 +100,13 @@ def test_steps_through_the_fused_path_equal_the_protocol_path(system_and_state):
     close(fused.q, protocol.q)
     assert np.abs(fused.qd - protocol.qd).max() <= options.velocity_tol
     assert np.abs(fused.qdd - protocol.qdd).max() <= options.acceleration_tol
+
+
+def test_damping_power_is_minus_the_damping_kernels_power(system_and_state):
+    """q̇ᵀ C q̇ from the kernels' constant C equals −q̇ᵀ Q_d of the damping kernel (eq. 20)."""
+    system, _, _, (q, qd, *_) = system_and_state
+    xd = system.layout.local_x(qd)
+    (Qd, _) = system.kernels.numeric("damping").into(xd)
+    expected = -float(np.sum(Qd * xd))
+    assert expected > 0.0
+    assert abs(system.damping_power(qd) - expected) <= RTOL * expected
