@@ -60,6 +60,7 @@ from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
     RunStatistics,
+    StepChunk,
     StepReport,
     StepState,
 )
@@ -272,6 +273,20 @@ def step(
     return StepState(t=t1, q=q, qd=qd, qdd=qdd, lam=lam), report
 
 
+def _failure(state: StepState, dt: float, failed: tuple) -> ConvergenceError:
+    """The :class:`ConvergenceError` of a compiled step that failed (its failure tuple)."""
+    reason, iterations, dq_norm, phi_norm = failed
+    return ConvergenceError(
+        t=state.t,
+        t_failed=state.t,
+        dt=dt,
+        reason=reason,
+        iterations=iterations,
+        position_change=dq_norm,
+        constraint_residual=phi_norm,
+    )
+
+
 def _compiled_step(
     compiled: CompiledStepper,
     state: StepState,
@@ -283,16 +298,7 @@ def _compiled_step(
     new, report = compiled.step(state, dt, options)
     tangent.factorisations = compiled.factorisations
     if new is None:
-        reason, iterations, dq_norm, phi_norm = report
-        raise ConvergenceError(
-            t=state.t,
-            t_failed=state.t,
-            dt=dt,
-            reason=reason,
-            iterations=iterations,
-            position_change=dq_norm,
-            constraint_residual=phi_norm,
-        )
+        raise _failure(state, dt, report)
     q, qd, qdd, lam = new
     return StepState(t=state.t + dt, q=q, qd=qd, qdd=qdd, lam=lam), StepReport(
         iterations=int(report[1]),
@@ -322,15 +328,31 @@ def _advance(
     except ConvergenceError as failure:
         if depth >= options.max_halvings:
             raise
-        wasted = failure.iterations
-    else:
-        if accepted is not None:
-            accepted(end)
-        return end, report
+        return _halved(
+            system, state, dt, options, tangent, depth, accepted, failure, factorisations
+        )
+    if accepted is not None:
+        accepted(end)
+    return end, report
+
+
+def _halved(
+    system: ConstrainedSystem,
+    state: StepState,
+    dt: float,
+    options: Ali3pOptions,
+    tangent: Tangent,
+    depth: int,
+    accepted: Callable[[StepState], None] | None,
+    failure: ConvergenceError,
+    factorisations: int,
+) -> tuple[StepState, StepReport]:
+    """The step of size dt that failed (``failure``; ``factorisations`` made before it) taken
+    as two halves (:func:`_advance`)."""
     middle, first = _advance(system, state, 0.5 * dt, options, tangent, depth + 1, accepted)
     end, second = _advance(system, middle, 0.5 * dt, options, tangent, depth + 1, accepted)
     return end, StepReport(
-        iterations=wasted + first.iterations + second.iterations,
+        iterations=failure.iterations + first.iterations + second.iterations,
         factorisations=tangent.factorisations - factorisations,
         projection_iterations=first.projection_iterations + second.projection_iterations,
         halvings=1 + first.halvings + second.halvings,
@@ -351,6 +373,8 @@ def integrate(
     record_every: int = 1,
     accepted: Callable[[StepState], None] | None = None,
     t_end: float | None = None,
+    chunk_observer: Callable[[int, StepChunk, int], None] | None = None,
+    chunk_steps: int = 1,
 ) -> IntegrationResult:
     """Advance ``n_steps`` steps of ``options.dt`` from ``initial`` (the last one shortened to
     end exactly at ``t_end`` when given).
@@ -382,6 +406,14 @@ def integrate(
         the end time, s: the last step is t_end − t (at most ``options.dt``; taken as
         ``options.dt`` when within 1e-9 of it relative, so that a whole number of steps keeps
         one step size). None: n_steps full steps.
+    chunk_observer, chunk_steps
+        when given and the system has a compiled step (:mod:`~.compiled_step`), the steps are
+        taken ``chunk_steps`` at a time in one compiled call each (a chunk ends at a multiple
+        of ``chunk_steps``), and ``chunk_observer(k, chunk, j)`` is called for every step k
+        of a chunk (its :class:`~.results.StepChunk`, j the step's row in it) *in place of*
+        ``accepted`` and ``observer``. A step that fails in a chunk ends it and is taken as
+        two halves (when halvings remain) through the one-step path, whose states pass through
+        ``accepted`` and ``observer`` as usual. The steps and their iterates are the same.
 
     Returns
     -------
@@ -429,12 +461,49 @@ def integrate(
     completed = 0
     status, failure = "completed", None
     started = time.perf_counter()
+    compiled = tangent.compiled_of(system) if chunk_observer is not None else None
+
+    def step_size(k: int, t: float) -> float:
+        if k == n_steps and t_end is not None and t_end - t < options.dt * (1.0 - _SAME_STEP):
+            return t_end - t
+        return options.dt
+
     try:
-        for k in range(1, n_steps + 1):
-            dt = options.dt
-            if k == n_steps and t_end is not None and t_end - state.t < dt * (1.0 - _SAME_STEP):
-                dt = t_end - state.t
-            new_state, report = _advance(system, state, dt, options, tangent, 0, accepted)
+        k = 1
+        while k <= n_steps:
+            failed = None
+            if compiled is not None:
+                count = min(chunk_steps - (k - 1) % chunk_steps, n_steps - k + 1)
+                dts, t = np.full(count, options.dt), state.t
+                for _ in range(count - 1):
+                    t += options.dt  # the times as the one-step path sums them
+                dts[-1] = step_size(k + count - 1, t)
+                chunk, failed = compiled.steps(state, dts, options)
+                tangent.factorisations = compiled.factorisations
+                done = len(chunk)
+                for name, values in (int_stats | float_stats).items():
+                    if name != "halvings":  # no step of a chunk is halved
+                        values[k - 1 : k - 1 + done] = getattr(chunk, name)
+                for j in range(done):
+                    state, completed = chunk.state(j), k + j
+                    if record_every and completed % record_every == 0:
+                        record(state)
+                        recorded = completed
+                    chunk_observer(completed, chunk, j)
+                k += done
+                if failed is None:
+                    continue
+            dt = step_size(k, state.t)
+            if failed is None:
+                new_state, report = _advance(system, state, dt, options, tangent, 0, accepted)
+            else:  # the chunk's failed step, halved
+                error = _failure(state, dt, failed[:4])
+                if options.max_halvings < 1:
+                    raise error
+                new_state, report = _halved(
+                    system, state, dt, options, tangent, 0, accepted, error,
+                    tangent.factorisations - failed[4],
+                )  # fmt: skip
             for name in _INT_STATS:
                 int_stats[name][k - 1] = getattr(report, name)
             for name in _FLOAT_STATS:
@@ -445,6 +514,7 @@ def integrate(
                 recorded = k
             if observer is not None and k % observe_every == 0:
                 observer(k, state, report)
+            k += 1
     except ConvergenceError as error:
         status, failure = "failed", error.at_time(state.t)
     except KeyboardInterrupt:

@@ -31,8 +31,9 @@ from settether.integrator.compiled_calls import (
 )
 from settether.integrator.compiled_terms import CompiledPlan
 from settether.integrator.linalg import BandedLU
+from settether.integrator.results import StepChunk
 
-__all__ = ["CompiledStepper", "FAILURES"]
+__all__ = ["FAILURES", "CompiledStepper", "compiled_step", "compiled_steps"]
 
 #: the reasons a compiled step fails, by status code (the Python step's words)
 FAILURES = {
@@ -395,6 +396,60 @@ def compiled_step(
     report[0] = 0
 
 
+@njit(cache=True)
+def _power(evaluation, s, d, v, sign):
+    """sign · vᵀ Q for the forces Q of ``evaluation`` on the source ``s`` (0 without one)."""
+    if d.size == 0:
+        return 0.0
+    evaluate(evaluation, s, d)
+    total = 0.0
+    for i in range(v.size):
+        total += v[i] * d[i]
+    return sign * total
+
+
+@njit(cache=True)
+def compiled_steps(
+    evaluations, power_terms, pattern, work, tangent_state, tangent_dt, lapack,
+    q0, qd0, qdd0, lam0, step_data, dts, alpha, tolerances, limits,
+    Q, QD, QDD, LAM, reports, powers,
+):  # fmt: skip
+    """Steps k = 0 … K − 1 of sizes ``dts`` (K,) from (q0, q̇0, q̈0, λ0), one
+    :func:`compiled_step` each, their states written into the rows of Q, QD, QDD, LAM, their
+    reports into ``reports`` (K, 9); stops at the first step that fails. ``powers`` (K, 3) ←
+    per step the drive's λ*ᵀΦ_t and the external forces' q̇ᵀQ_ext at its end, and the damping's
+    −q̇ᵀQ_d(q̇) at its mid-step velocity q̇_{n+½} = (q̇_n + q̇_{n+1})/2 (the trapezoidal
+    rule's dissipation). Returns the number of steps completed."""
+    external, damping = power_terms
+    n_q, n_c = q0.size, lam0.size
+    s, d_time = work[0], work[3]
+    d_external, d_damping = work[26], work[27]
+    middle = np.empty(n_q)
+    for k in range(dts.size):
+        if k == 0:
+            q_n, qd_n, qdd_n, lam_n = q0, qd0, qdd0, lam0
+        else:
+            q_n, qd_n, qdd_n, lam_n = Q[k - 1], QD[k - 1], QDD[k - 1], LAM[k - 1]
+        compiled_step(
+            evaluations, pattern, work, tangent_state, tangent_dt, lapack,
+            q_n, qd_n, qdd_n, lam_n, step_data[k], dts[k], alpha, tolerances, limits,
+            Q[k], QD[k], QDD[k], LAM[k], reports[k],
+        )  # fmt: skip
+        if reports[k, 0] != 0:
+            return k
+        drive = 0.0
+        for i in range(n_c):
+            drive += LAM[k, i] * d_time[i]
+        _load(s, n_q, n_c, Q[k], QD[k], QDD[k], LAM[k])
+        powers[k, 0] = drive
+        powers[k, 1] = _power(external, s, d_external, QD[k], 1.0)
+        for i in range(n_q):
+            middle[i] = 0.5 * (qd_n[i] + QD[k, i])
+        s[n_q : 2 * n_q] = middle
+        powers[k, 2] = _power(damping, s, d_damping, middle, -1.0)
+    return dts.size
+
+
 # ---- the Python side -------------------------------------------------------------------------
 #: the tangent's terms in the order they are summed, and their weights' meaning (f_q above)
 TERM_ORDER = ("M", "dQ_dqd", "dQ_dq", "dMa_dq", "H")
@@ -451,6 +506,7 @@ class CompiledStepper:
             plan.residual.packed(), plan.tangent.packed(),
             plan.constraint_time_derivative.packed(), plan.acceleration_terms.packed(),
         )  # fmt: skip
+        self._power_terms = (plan.external_forces.packed(), plan.damping_forces.packed())
         source = np.zeros(lay.size)
         source[lay.constant :] = plan.constants
         u = union.size
@@ -462,6 +518,7 @@ class CompiledStepper:
             vector(n_c), vector(n_c), vector(n), vector(n), vector(n),
             vector(n), vector(n), vector(n), vector(n), vector(n_c), vector(n),
             vector(n_c), vector(n_c), vector(n_c),
+            vector(plan.external_forces.size), vector(plan.damping_forces.size),
         )  # fmt: skip
         self._lapack = np.array([lapack_address("dgbtrf"), lapack_address("dgbtrs")])
         #: [factorisation valid, factorisations, back-off, fresh steps due]
@@ -515,3 +572,38 @@ class CompiledStepper:
             reason = FAILURES[status].format(value=report[8])
             return None, (reason, int(report[1]), float(report[7]), float(report[4]))
         return (q, qd, qdd, lam), report.copy()
+
+    def steps(self, state, dts: np.ndarray, options) -> tuple[StepChunk, tuple | None]:
+        """Steps of sizes ``dts`` from ``state`` in one compiled call (:func:`compiled_steps`):
+        the :class:`~.results.StepChunk` of those completed, and the failure of the first that
+        failed (as :meth:`step`'s, and the factorisations it made), or None."""
+        alpha, tolerances, limits = self._settings(options)
+        count, n_q, n_c = dts.size, state.q.size, state.lam.size
+        Q, QD, QDD = np.empty((count, n_q)), np.empty((count, n_q)), np.empty((count, n_q))
+        LAM, reports, powers = np.empty((count, n_c)), np.zeros((count, 9)), np.zeros((count, 3))
+        t, time = np.empty(count), state.t
+        for j, dt in enumerate(dts):
+            time = time + float(dt)  # as the one-step path sums them
+            t[j] = time
+        data = np.array([self.plan.step_data(end) for end in t])
+        done = compiled_steps(
+            self._evaluations, self._power_terms, self._pattern, self._work,
+            self._tangent_state, self._tangent_dt, self._lapack, state.q, state.qd, state.qdd,
+            state.lam, data, np.ascontiguousarray(dts, dtype=float), alpha, tolerances,
+            limits, Q, QD, QDD, LAM, reports, powers,
+        )  # fmt: skip
+        chunk = StepChunk(
+            t=t[:done], q=Q[:done], qd=QD[:done], qdd=QDD[:done], lam=LAM[:done],
+            iterations=reports[:done, 1].astype(np.int64),
+            factorisations=reports[:done, 2].astype(np.int64),
+            projection_iterations=reports[:done, 3].astype(np.int64),
+            constraint_residual=reports[:done, 4], velocity_residual=reports[:done, 5],
+            acceleration_residual=reports[:done, 6], drive_power=powers[:done, 0],
+            external_power=powers[:done, 1], damping_power=powers[:done, 2],
+        )  # fmt: skip
+        if done == count:
+            return chunk, None
+        report = reports[done]
+        reason = FAILURES[int(report[0])].format(value=report[8])
+        failed = (reason, int(report[1]), float(report[7]), float(report[4]), int(report[2]))
+        return chunk, failed

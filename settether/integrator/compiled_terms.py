@@ -191,6 +191,11 @@ class CompiledPlan:
     step_data: Callable[[float], np.ndarray]
     #: the constants, (n_constant,)
     constants: np.ndarray
+    #: the external forces Q_ext(q, t) (n_q) whose power q̇ᵀQ_ext a run integrates (size 0:
+    #: none), and the damping forces Q_d(q̇) (n_q) whose power −q̇ᵀQ_d is the dissipation
+    #: (size 0: none): evaluated on the states of :meth:`CompiledStepper.steps`
+    external_forces: Evaluation = field(default_factory=lambda: Evaluation(size=0))
+    damping_forces: Evaluation = field(default_factory=lambda: Evaluation(size=0))
 
     def jacobian_pattern(self) -> sp.csr_matrix:
         """Φ_q's structural pattern as a CSR matrix of ones."""

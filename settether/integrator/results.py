@@ -11,6 +11,7 @@ __all__ = [
     "ConvergenceError",
     "IntegrationResult",
     "RunStatistics",
+    "StepChunk",
     "StepReport",
     "StepState",
 ]
@@ -57,6 +58,44 @@ class StepReport:
     velocity_residual: float
     #: max|Φ_q q̈ + Φ̇_q q̇ + Φ̇_t| after the acceleration projection
     acceleration_residual: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepChunk:
+    """Consecutive steps taken in one compiled call (:meth:`~.compiled_step.CompiledStepper.
+    steps`): per step (rows) its end state, its report's entries and the powers of the energy
+    balance. Arrays (K,) or (K, n), owned by the chunk."""
+
+    #: times at the steps' ends, s
+    t: np.ndarray
+    #: coordinates, velocities, accelerations and multipliers λ* at the steps' ends
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    lam: np.ndarray
+    #: the steps' :class:`StepReport` entries (no step of a chunk is halved)
+    iterations: np.ndarray
+    factorisations: np.ndarray
+    projection_iterations: np.ndarray
+    constraint_residual: np.ndarray
+    velocity_residual: np.ndarray
+    acceleration_residual: np.ndarray
+    #: λ*ᵀΦ_t at the step's end: the power of the rheonomic constraints' reactions, W
+    drive_power: np.ndarray
+    #: q̇ᵀQ_ext at the step's end: the power of the external forces, W
+    external_power: np.ndarray
+    #: −q̇ᵀQ_d at the step's mid-step velocity (q̇_n + q̇_{n+1})/2: the dissipation rate whose
+    #: product with the step size is the trapezoidal rule's dissipation over the step, W
+    damping_power: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    def state(self, j: int) -> StepState:
+        """The end state of step j of the chunk."""
+        return StepState(
+            t=float(self.t[j]), q=self.q[j], qd=self.qd[j], qdd=self.qdd[j], lam=self.lam[j]
+        )
 
 
 class ConvergenceError(RuntimeError):

@@ -154,6 +154,17 @@ def tether_plan(system) -> CompiledPlan | None:
             [SECTION * (1 + blocks[:, None]) + np.arange(SECTION)[None, :]],
         ),
     )
+    # the powers of the energy balance: the drag's Q_f(x, f) and the damping's Q_d(ẋ) on the
+    # x-slices (their Jacobians dropped)
+    drop = np.full((n, b * b), -1)
+    external = Evaluation(
+        size=n_q,
+        kernel=kernel("load", [x_index, drag], [x_index, drop]),
+    )
+    damping = Evaluation(
+        size=n_q,
+        kernel=kernel("damping", [x_index + src.qd], [x_index, drop]),
+    )
     spin, force = system.scenario.spin, system.scenario.drag.force
 
     def step_data(t: float) -> np.ndarray:
@@ -170,6 +181,8 @@ def tether_plan(system) -> CompiledPlan | None:
         jacobian_indices=reduced_indices,
         step_data=step_data,
         constants=system.a_ref.T.ravel(),
+        external_forces=external if system.scenario.drag.enabled else Evaluation(size=0),
+        damping_forces=damping,
     )
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from settether.integrator.results import StepChunk
 from settether.model.system import TetherSystem
 from settether.results import Recorder
 
@@ -75,6 +76,8 @@ class OutputTracker:
         self._parts: list[tuple[float, np.ndarray, float, float]] = []
         #: step number of the last stored state
         self.stored_step = -1
+        #: the twists of the chunk being observed (:meth:`advance_chunk`)
+        self._chunk_twists = np.zeros(0)
 
     def _powers(self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float):
         s = self.system
@@ -111,6 +114,28 @@ class OutputTracker:
         if k % self.every == 0:
             self.store(k, t, q, qd, residual)
         self._take_snapshots(t, q)
+
+    def advance_chunk(self, k: int, chunk: StepChunk, j: int) -> None:
+        """Observe step k, row j of a chunk taken in one compiled call
+        (:class:`~settether.integrator.results.StepChunk`): the integrals as :meth:`advance`
+        takes them, from the chunk's powers (its dissipation already at the mid-step
+        velocity); stored and snapshot when due."""
+        if j == 0:  # the chunk's twists at once
+            self._chunk_twists = self.system.twist(chunk.q)
+        t0, _, w0, e0 = self._last
+        t = float(chunk.t[j])
+        h = t - t0
+        w, e = float(chunk.drive_power[j]), float(chunk.external_power[j])
+        self.dissipated += h * float(chunk.damping_power[j])
+        self.drive_work += 0.5 * h * (w0 + w)
+        self.external_work += 0.5 * h * (e0 + e)
+        self._last = (t, chunk.qd[j], w, e)
+        raw = float(self._chunk_twists[j])
+        self._twist += float(np.angle(np.exp(1j * (raw - self._raw_twist))))
+        self._raw_twist = raw
+        if k % self.every == 0:
+            self.store(k, t, chunk.q[j], chunk.qd[j], float(chunk.constraint_residual[j]))
+        self._take_snapshots(t, chunk.q[j])
 
     def store(
         self, k: int, t: float, q: np.ndarray, qd: np.ndarray, residual: float | None = None

@@ -28,6 +28,9 @@ __all__ = ["ProgressCallback", "build_system", "run"]
 
 #: called after every step as ``progress(t, steps)`` (simulated time in s, steps taken)
 ProgressCallback = Callable[[float, int], None]
+#: steps taken in one compiled call (:func:`~settether.integrator.integrate`'s chunks): their
+#: observers and progress reports follow at once, a signal waits at most this many steps
+CHUNK_STEPS = 20
 
 
 def build_system(scenario: Scenario, kernels=None) -> tuple[TetherSystem, np.ndarray]:
@@ -107,9 +110,15 @@ def run(
         def accept(new_state) -> None:
             tracker.accept(new_state.t, new_state.q, new_state.qd, new_state.lam)
 
+        def observe_chunk(k, chunk, j) -> None:
+            tracker.advance_chunk(k, chunk, j)
+            if progress is not None:
+                progress(float(chunk.t[j]), k)
+
         result = integrate(
             system, state, n_steps, options, observer=observe, record_every=0,
-            accepted=accept, t_end=scenario.solver.t_end,
+            accepted=accept, t_end=scenario.solver.t_end, chunk_observer=observe_chunk,
+            chunk_steps=CHUNK_STEPS,
         )  # fmt: skip
         final = result.final
         if tracker.stored_step != result.stats.steps:  # the last state reached, always stored

@@ -247,17 +247,23 @@ class TetherSystem:
         """Global position of the disk's centre, (3,), m."""
         return self.centre_map @ q[self.layout.tip]
 
-    def twist(self, q: np.ndarray) -> float:
+    def twist(self, q: np.ndarray) -> float | np.ndarray:
         """Rotation of the last section about the axis relative to the first, wrapped to
         (−π, π], rad: atan2(½(u_0·w_n − w_0·u_n), ½(u_0·u_n + w_0·w_n)), the swing-free
-        measure (a rotation φ about v maps u to u cos φ − w sin φ and w to w cos φ + u sin φ,
+        measure, for one q (n_q,) or stacked states (..., n_q) (a rotation φ about v maps u to
+        u cos φ − w sin φ and w to w cos φ + u sin φ,
         so both arguments are exact for a pure twist; a bending swing of the tip section enters
         them only at second order). The ANCF reference measures the same
         (:meth:`reference.tether.Beam.twist`)."""
         lay = self.layout
-        p0, pn = q[lay.section(0)], q[lay.tip]
-        u0, w0, un, wn = p0[3:6], p0[9:12], pn[3:6], pn[9:12]
-        return float(np.arctan2(0.5 * (u0 @ wn - w0 @ un), 0.5 * (u0 @ un + w0 @ wn)))
+        p0, pn = q[..., lay.section(0)], q[..., lay.tip]
+        u0, w0, un, wn = p0[..., 3:6], p0[..., 9:12], pn[..., 3:6], pn[..., 9:12]
+
+        def dot(a, b):
+            return np.sum(a * b, axis=-1)
+
+        twist = np.arctan2(0.5 * (dot(u0, wn) - dot(w0, un)), 0.5 * (dot(u0, un) + dot(w0, wn)))
+        return float(twist) if np.ndim(twist) == 0 else twist
 
     def centreline(self, q: np.ndarray) -> np.ndarray:
         """Centreline points of every substructure at the kernels' stations, (n, n_plot, 3),

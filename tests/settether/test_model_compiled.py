@@ -16,6 +16,8 @@ from settether.integrator.compiled_terms import CompiledTerms
 from settether.model.config import integrator_options
 from settether.model.layout import SECTION
 from settether.model.run import build_system
+from settether.model.run import run as model_run
+from settether.model.system import TetherSystem
 
 #: round-off agreement, relative to each output's largest entry
 RTOL = 1e-12
@@ -158,3 +160,32 @@ def test_a_failing_compiled_step_fails_as_the_python_step(case):
         failures.append((failure.value.reason, failure.value.iterations))
     assert failures[0] == failures[1]
     assert failures[0][0] == "Newton did not converge"
+
+
+def test_a_run_in_compiled_chunks_equals_the_run_step_by_step(monkeypatch):
+    """The bent tether (n = 3) spun up with the drag on, from a deflected start whose first
+    steps fail Newton and are halved (the one-step path inside the chunks): the chunked run
+    (powers and twist from the compiled call) stores the same states and the same integrals
+    as the run without a compiled step (every step through the Python step and the tracker's
+    per-step path), to round-off."""
+    overrides = [
+        "deviation.kind=deflection", "ffrf.substructures=3", "drag.enabled=true",
+        "drag.force_per_length=1e-3", "solver.t_end=2", "output.every=3",
+        "output.snapshot_times=[0.5, 1.3]", "output.frame_interval=0.4",
+    ]  # fmt: skip
+    scenario = api.load("quick", overrides)
+    chunked = model_run(scenario)
+    monkeypatch.setattr(TetherSystem, "compiled_plan", lambda self: None)
+    stepwise = model_run(scenario)
+    assert chunked.status == stepwise.status == "completed"
+    assert chunked.statistics["halved_steps"] == stepwise.statistics["halved_steps"] > 0
+    np.testing.assert_array_equal(chunked.time, stepwise.time)
+    np.testing.assert_allclose(chunked.contactor_position, stepwise.contactor_position, atol=1e-11)
+    np.testing.assert_allclose(chunked.twist, stepwise.twist, atol=1e-12)
+    for name in ("dissipated_energy", "drive_work", "external_work", "kinetic_energy"):
+        got, want = getattr(chunked, name), getattr(stepwise, name)
+        assert np.abs(got - want).max() <= 1e-9 * np.abs(want).max(), name
+    assert np.abs(chunked.external_work).max() > 0 and np.abs(chunked.drive_work).max() > 0
+    np.testing.assert_array_equal(chunked.snapshot_times, stepwise.snapshot_times)
+    np.testing.assert_allclose(chunked.snapshots, stepwise.snapshots, atol=1e-11)
+    assert chunked.energy_balance_error <= chunked.energy_balance_bound
