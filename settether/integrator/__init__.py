@@ -9,12 +9,14 @@ Use::
 """
 
 from settether.integrator.ali3p import Observer, consistent_initial_state, integrate, step
+from settether.integrator.compiled_terms import CompiledPlan, CompiledTerms
 from settether.integrator.options import Ali3pOptions
 from settether.integrator.penalty import effective_mass_penalty, smallest_scaled_penalty
 from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
     RunStatistics,
+    StepChunk,
     StepReport,
     StepState,
 )
@@ -23,12 +25,15 @@ from settether.integrator.tangent import Tangent
 
 __all__ = [
     "Ali3pOptions",
+    "CompiledPlan",
+    "CompiledTerms",
     "ConstrainedSystem",
     "ConvergenceError",
     "FusedTerms",
     "IntegrationResult",
     "Observer",
     "RunStatistics",
+    "StepChunk",
     "StepReport",
     "StepState",
     "Tangent",

@@ -43,7 +43,10 @@ its tolerance: the tangent's penalty alone would leave a residual of relative si
 
 The system's terms come through :class:`~.terms.StepTerms`: one fused evaluation per Newton
 iteration and one per tangent when the system offers them (:class:`~.system.FusedTerms`),
-else the protocol's separate callbacks; the iterates are the same either way.
+else the protocol's separate callbacks; the iterates are the same either way. A system that
+describes its terms as block kernels (:class:`~.compiled_terms.CompiledTerms`) is stepped by
+the same iteration compiled (:mod:`~.compiled_step`), and :func:`integrate` can take its steps
+in chunks, one compiled call each (``chunk_observer``).
 """
 
 from __future__ import annotations
