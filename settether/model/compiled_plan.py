@@ -11,10 +11,11 @@ The same algebra as :meth:`~settether.model.system.TetherSystem.newton_terms` an
 - Φ_t = [−ṗ_0(t), 0] and γ = [−p̈_0(t), γ_1 … γ_n] (``constraint_terms`` kernel).
 
 The step data are [p_0(t), ṗ_0(t), p̈_0(t), f(t)] (39 values); the constants a_ref.
-Φ_q is held on its structurally nonzero entries (the kernels' Φ_y blocks are stored dense):
-they are found by evaluating Φ_q at random configurations, an entry nonzero at none of them
-being a structural zero of the analytic constraints (the test compares them with the
-symbolic sparsity of ∂Φ/∂y).
+Φ_q and the tangent's terms are held on their structurally nonzero entries (the kernels'
+blocks are stored dense; 40 % of the tangent's and 21 % of Φ_q's entries are structurally
+nonzero at n = 6): they are found by evaluating them at random states, an entry nonzero at
+none of them being a structural zero of the analytic expressions (the tests compare Φ_q's with
+the symbolic sparsity of ∂Φ/∂y, and the dropped tangent entries with zero at other states).
 """
 
 from __future__ import annotations
@@ -108,8 +109,8 @@ def tether_plan(system) -> CompiledPlan | None:
             ],
         ),
     )
-    # the tangent's terms on the system's own CSR patterns, in the order M, ∂Q/∂q̇, ∂Q/∂q,
-    # ∂(M q̈)/∂q, H (compiled_step.TERM_ORDER)
+    # the tangent's terms on the structural patterns of the system's CSR matrices, in the order
+    # M, ∂Q/∂q̇, ∂Q/∂q, ∂(M q̈)/∂q, H (compiled_step.TERM_ORDER)
     patterns = {
         "M": system._mass_pattern,
         "dQ_dqd": system._x_pattern,
@@ -117,19 +118,27 @@ def tether_plan(system) -> CompiledPlan | None:
         "dMa_dq": system._x_pattern,
         "H": system._y_pattern,
     }
-    offsets, terms, start = {}, {}, 0
+    nonzero = _structural_tangent(system)
+    offsets, terms, slots, start = {}, {}, {}, 0
     for name, pattern in patterns.items():
+        kept = nonzero[name]
         offsets[name] = start
-        terms[name] = TangentTerm(offset=start, indptr=pattern._indptr, indices=pattern._indices)
-        start += pattern.nnz
+        terms[name] = TangentTerm(
+            offset=start,
+            indptr=np.concatenate([[0], np.cumsum(_row_counts(pattern, kept))]),
+            indices=pattern._indices[kept],
+        )
+        # the destination of every datum (BlockPattern's data order): its kept slot, or −1
+        slots[name] = np.where(kept, start + np.cumsum(kept) - 1, -1)[pattern._inverse]
+        start += int(kept.sum())
     x_scatter = {
-        name: _block_scatter(offsets[name] + patterns[name]._inverse[: n * b * b], (b, b), n)
+        name: _block_scatter(slots[name][: n * b * b], (b, b), n)
         for name in ("M", "dQ_dq", "dQ_dqd", "dMa_dq")
     }
-    disk = offsets["M"] + system._mass_pattern._inverse[n * b * b :]
+    disk = slots["M"][n * b * b :]
     tangent = Evaluation(
         size=start,
-        constant=_constant(start, disk, system.disk_mass.ravel()),
+        constant=_constant(start, disk[disk >= 0], system.disk_mass.ravel()[disk >= 0]),
         kernel=kernel(
             "tangent",
             [*step_inputs, lam_i],
@@ -138,7 +147,7 @@ def tether_plan(system) -> CompiledPlan | None:
                 x_scatter["dQ_dq"],
                 x_scatter["dQ_dqd"],
                 x_scatter["dMa_dq"],
-                _block_scatter(offsets["H"] + patterns["H"]._inverse, (b + SECTION,) * 2, n),
+                _block_scatter(slots["H"], (b + SECTION,) * 2, n),
             ],
         ),  # fmt: skip
     )
@@ -218,14 +227,31 @@ def _constant(size: int, positions: np.ndarray, values) -> np.ndarray:
     return out
 
 
-def _structural_jacobian(system) -> np.ndarray:
-    """Which stored entries of Φ_q (CSR storage order) are structurally nonzero."""
+def _probes(system):
+    """PROBES random states (q, q̇, q̈, t, λ*) at which structural zeros are looked for."""
     rng = np.random.default_rng(0)
-    q = np.zeros(system.n_coordinates)
-    nonzero = np.zeros(system._jacobian_pattern.nnz, dtype=bool)
+    n_q, n_c = system.n_coordinates, system.n_constraints
     for _ in range(PROBES):
-        q = rng.standard_normal(system.n_coordinates)
-        nonzero |= system.constraint_jacobian(q, 0.0).data != 0.0
+        yield (*rng.standard_normal((3, n_q)), rng.uniform(), rng.standard_normal(n_c))
+
+
+def _structural_jacobian(system) -> np.ndarray:
+    """Which stored entries of Φ_q (CSR storage order) are structurally nonzero: nonzero (or
+    not finite) at one of the probes."""
+    nonzero = np.zeros(system._jacobian_pattern.nnz, dtype=bool)
+    for q, _, _, t, _ in _probes(system):
+        nonzero |= system.constraint_jacobian(q, t).data != 0.0
+    return nonzero
+
+
+def _structural_tangent(system) -> dict[str, np.ndarray]:
+    """Which stored entries of each tangent term (CSR storage order) are structurally nonzero
+    (as :func:`_structural_jacobian`): of the stored 24,300 at n = 6, 9,800 (H: 594 of 7,944)."""
+    nonzero: dict[str, np.ndarray] = {}
+    for q, qd, qdd, t, lam in _probes(system):
+        for name, values in system.tangent_terms(q, qd, qdd, t, lam).items():
+            found = values != 0.0
+            nonzero[name] = nonzero[name] | found if name in nonzero else found
     return nonzero
 
 

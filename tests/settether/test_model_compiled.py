@@ -7,6 +7,7 @@ decision, to round-off.
 import casadi as ca
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from derivation.kernels import constraint_residuals
 from settether import api
@@ -74,11 +75,22 @@ def test_plan_evaluations_equal_the_fused_terms(case):
     reduced.data = d[n_q + n_c :]
     close(reduced.toarray(), system.constraint_jacobian(q, t).toarray())
 
+    # the tangent's terms on their structural patterns: the dropped entries are zero here too
     d = np.zeros(plan.tangent.size)
     assert evaluate(tangent, s, d) == 0
-    for name, values in system.tangent_terms(q, qd, qdd, t, lam).items():
+    dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
+    expected = {
+        "M": system.mass(q),
+        "dQ_dq": dQ_dq,
+        "dQ_dqd": dQ_dqd,
+        "dMa_dq": system.mass_product_jacobian(q, qdd),
+        "H": system.constraint_hessian_product(q, t, lam),
+    }
+    for name, matrix in expected.items():
         term = plan.tangent_terms[name]
-        close(d[term.offset : term.offset + term.nnz], values)
+        values = d[term.offset : term.offset + term.nnz]
+        got = sp.csr_matrix((values, term.indices, term.indptr), shape=matrix.shape)
+        close(got.toarray(), matrix.toarray())
 
     d = np.zeros(n_c)
     assert evaluate(time_terms, s, d) == 0
