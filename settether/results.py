@@ -255,8 +255,15 @@ class RunResult:
         step's solution. A larger error means motion faster than Ω that Δt does not resolve,
         or a failing integration: refine ``solver.dt``.
         """
-        solver = self.scenario.solver
-        return (self.fastest_rate * solver.dt) ** 2 + self.steps * solver.tolerance
+        return (
+            self.fastest_rate * self.largest_step
+        ) ** 2 + self.steps * self.scenario.solver.tolerance
+
+    @property
+    def largest_step(self) -> float:
+        """The largest step of the run, s: ``solver.dt``, or of an error-controlled run the
+        largest it took (``statistics["dt_max"]``)."""
+        return float(self.statistics.get("dt_max", self.scenario.solver.dt))
 
     @property
     def fastest_rate(self) -> float:
@@ -274,7 +281,7 @@ class RunResult:
         """What the numbers themselves say is doubtful (empty when nothing is): a step too
         coarse for the scenario's fastest rate (Ω Δt > 1 rad: its bound vouches for nothing),
         an energy balance error above :attr:`energy_balance_bound`."""
-        dt = self.scenario.solver.dt
+        dt = self.largest_step
         found = []
         if self.fastest_rate * dt > 1.0:
             found.append(

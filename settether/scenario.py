@@ -515,6 +515,40 @@ class Solver(_Validated):
     max_halvings: int = _param(4, "", ge=0, le=30, integer=True)
     #: spectral radius at infinity ρ∞ of the ANCF generalized-α integrator
     rho_infinity: float = _param(0.9, "", ge=0, le=1)
+    #: error-controlled steps of the FFRF model (settether.integrator.adaptive): dt is then
+    #: the first step, and the steps land on the output grid (multiples of output.every · dt),
+    #: the snapshot and frame times and t_end
+    adaptive: bool = _param(False, "bool")
+    #: with adaptive: the local position error allowed per step, m (the Zienkiewicz–Xie
+    #: estimate on the section points and displacement amplitudes)
+    error_tolerance: float = _param(1e-6, "m", gt=0)
+    #: with adaptive: the smallest step, s (omitted: dt / 2^max_halvings, as small as a
+    #: fixed-step run's halvings go)
+    dt_min: float | None = _param(None, "s", gt=0, optional=True)
+    #: with adaptive: the largest step, s (omitted: bounded by the output grid only)
+    dt_max: float | None = _param(None, "s", gt=0, optional=True)
+
+    def _check(self) -> None:
+        if not self.adaptive:
+            for key in ("dt_min", "dt_max"):
+                if getattr(self, key) is not None:
+                    raise ScenarioError(
+                        f"solver.{key} = {getattr(self, key)!r} needs solver.adaptive = true"
+                    )
+            return
+        if self.dt_min is not None and self.dt_min > self.dt:
+            raise ScenarioError(
+                f"solver.dt_min = {self.dt_min!r} exceeds the first step solver.dt = {self.dt!r}"
+            )
+        if self.dt_max is not None and self.dt_max < self.dt:
+            raise ScenarioError(
+                f"solver.dt_max = {self.dt_max!r} is below the first step solver.dt = {self.dt!r}"
+            )
+
+    @property
+    def smallest_step(self) -> float:
+        """Δt_min of an error-controlled run, s: ``dt_min``, or dt / 2^max_halvings."""
+        return self.dt_min if self.dt_min is not None else self.dt / 2.0**self.max_halvings
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -572,6 +606,11 @@ class Scenario(_Validated):
         if self.solver.dt > self.solver.t_end:
             raise ScenarioError(
                 f"solver.dt = {self.solver.dt!r} exceeds solver.t_end = {self.solver.t_end!r}"
+            )
+        if self.solver.adaptive and self.model == "ancf":
+            raise ScenarioError(
+                "solver.adaptive = true is implemented for the substructure model (ffrf) only; "
+                "the ANCF model takes fixed steps"
             )
         if self.damping.law == "modal" and self.model == "ancf":
             raise ScenarioError(

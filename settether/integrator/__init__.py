@@ -6,8 +6,14 @@ Use::
     initial = consistent_initial_state(system, q0, qd0, t0=0.0, options=options)
     result = integrate(system, initial, n_steps, options, observer=..., record_every=10)
     if result.failure is not None: print(result.failure)
+
+or, with error-controlled steps that land on the given stop times and on t_end::
+
+    control = StepControl(tolerance=1e-6, dt_initial=1e-3, dt_min=1e-6)
+    result = integrate_adaptive(system, initial, t_end, options, control, stops=[...])
 """
 
+from settether.integrator.adaptive import StepControl, integrate_adaptive
 from settether.integrator.ali3p import Observer, consistent_initial_state, integrate, step
 from settether.integrator.options import Ali3pOptions
 from settether.integrator.penalty import effective_mass_penalty, smallest_scaled_penalty
@@ -30,11 +36,13 @@ __all__ = [
     "Observer",
     "RunStatistics",
     "StepReport",
+    "StepControl",
     "StepState",
     "Tangent",
     "consistent_initial_state",
     "effective_mass_penalty",
     "integrate",
+    "integrate_adaptive",
     "smallest_scaled_penalty",
     "step",
 ]

@@ -63,7 +63,7 @@ from settether.integrator.results import (
     StepState,
 )
 from settether.integrator.system import ConstrainedSystem
-from settether.integrator.tangent import Tangent
+from settether.integrator.tangent import SAME_STEP, Tangent
 
 __all__ = ["Observer", "consistent_initial_state", "integrate", "step"]
 
@@ -149,10 +149,14 @@ def step(
     dt: float,
     options: Ali3pOptions,
     tangent: Tangent,
+    *,
+    predictor: np.ndarray | None = None,
 ) -> tuple[StepState, StepReport]:
     """One trapezoidal ALi3-P step of size ``dt`` from ``state`` (module docstring).
 
     ``tangent`` is updated in place (factorisation reuse); ``state`` is not modified.
+    ``predictor``: Newton's first iterate q⁰_{n+1} (n_q,); None: the Taylor predictor
+    q_n + Δt q̇_n + (Δt²/2) q̈_n.
 
     Raises
     ------
@@ -168,9 +172,9 @@ def step(
     q_n, qd_n, qdd_n = state.q, state.qd, state.qdd
     qd_hat = -c1 * q_n - qd_n
     qdd_hat = -c2 * q_n - (4.0 / dt) * qd_n - qdd_n
-    q = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
+    q = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n if predictor is None else predictor
     lam = state.lam
-    if tangent.dt != dt or tangent.skip_reuse():
+    if not tangent.built_for(dt) or tangent.skip_reuse():
         tangent.invalidate()
     reused = tangent.solve is not None  # this step begins with a kept factorisation
     factorisations = tangent.factorisations
@@ -361,7 +365,7 @@ def integrate(
         )
     if t_end is not None and n_steps > 0:
         last = t_end - initial.t - (n_steps - 1) * options.dt
-        if not 0.0 < last <= options.dt * (1.0 + _SAME_STEP):
+        if not 0.0 < last <= options.dt * (1.0 + SAME_STEP):
             raise ValueError(
                 f"t_end = {t_end} is not within the last of {n_steps} steps of {options.dt} "
                 f"from t = {initial.t}"
@@ -395,7 +399,7 @@ def integrate(
     try:
         for k in range(1, n_steps + 1):
             dt = options.dt
-            if k == n_steps and t_end is not None and t_end - state.t < dt * (1.0 - _SAME_STEP):
+            if k == n_steps and t_end is not None and t_end - state.t < dt * (1.0 - SAME_STEP):
                 dt = t_end - state.t
             new_state, report = _advance(system, state, dt, options, tangent, 0, accepted)
             for name in _INT_STATS:
@@ -433,7 +437,5 @@ def integrate(
     )
 
 
-#: a last step within this relative distance of Δt is a full one
-_SAME_STEP = 1e-9
 _INT_STATS = ("iterations", "factorisations", "projection_iterations", "halvings")
 _FLOAT_STATS = ("constraint_residual", "velocity_residual", "acceleration_residual")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -69,6 +69,21 @@ class Ali3pOptions:
             raise ValueError("max_iterations and max_projection_iterations must be at least 1")
         if self.max_halvings < 0:
             raise ValueError(f"max_halvings must be non-negative, got {self.max_halvings}")
+
+    def at_step(self, dt: float) -> Ali3pOptions:
+        """These options for steps of size ``dt``, s: the scaled penalty (Δt²/4) α and the
+        tolerances of q̇ and q̈ in units of q per Δt and Δt² kept, so α, ``velocity_tol`` and
+        ``acceleration_tol`` scale like 1/Δt², 1/Δt and 1/Δt² (an error-controlled run,
+        :mod:`~.adaptive`: its tangents are as well conditioned and its multiplier and
+        projection iterations contract as fast at every step size as at ``self.dt``)."""
+        ratio = self.dt / dt
+        return replace(
+            self,
+            dt=dt,
+            alpha=self.alpha * ratio * ratio,
+            velocity_tol=self.velocity_tol * ratio,
+            acceleration_tol=self.acceleration_tol * ratio * ratio,
+        )
 
     @property
     def scaled_penalty(self) -> float | np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -129,6 +130,15 @@ class RunStatistics:
     acceleration_residual: np.ndarray
     #: wall-clock time of the stepping loop, s
     wall_time: float
+    #: error-controlled runs only (:mod:`~.adaptive`; None for fixed steps): the size of every
+    #: completed step, s
+    step_sizes: np.ndarray | None = None
+    #: ... its local error estimate, units of the measured coordinates
+    local_errors: np.ndarray | None = None
+    #: ... the attempts rejected before it for their local error
+    rejected_error: np.ndarray | None = None
+    #: ... and those Newton could not complete
+    rejected_newton: np.ndarray | None = None
 
     @property
     def steps(self) -> int:
@@ -161,6 +171,23 @@ class RunStatistics:
             "halved_steps": int(np.count_nonzero(self.halvings)),
             "wall_time": self.wall_time,
             **worst,
+            **self._adaptive_summary(),
+        }
+
+    def _adaptive_summary(self) -> dict[str, float]:
+        """The step-size statistics of an error-controlled run (empty for fixed steps)."""
+        if self.step_sizes is None:
+            return {}
+        dt = self.step_sizes
+        return {
+            "adaptive": True,
+            "dt_min": float(dt.min(initial=np.inf)) if self.steps else math.nan,
+            "dt_max": float(dt.max(initial=0.0)) if self.steps else math.nan,
+            "dt_mean": float(dt.mean()) if self.steps else math.nan,
+            "max_local_error": float(self.local_errors.max(initial=0.0)),
+            "rejected_steps": int(self.rejected_error.sum() + self.rejected_newton.sum()),
+            "rejected_for_error": int(self.rejected_error.sum()),
+            "rejected_for_newton": int(self.rejected_newton.sum()),
         }
 
 

@@ -11,7 +11,10 @@ from settether.integrator.linalg import BandedLU, factorise
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.terms import StepTerms, csr
 
-__all__ = ["Tangent", "TangentPattern"]
+__all__ = ["SAME_STEP", "Tangent", "TangentPattern"]
+
+#: step sizes within this relative distance of each other are the same step size
+SAME_STEP = 1e-9
 
 
 def is_present(matrix: sp.spmatrix, n: int) -> bool:
@@ -186,6 +189,12 @@ class Tangent:
         if self._terms is None or self._terms.system is not system:
             self._terms = StepTerms(system)
         return self._terms
+
+    def built_for(self, dt: float) -> bool:
+        """Whether the factorisation was built for the step size ``dt`` (to round-off: within
+        :data:`SAME_STEP` relative; an error-controlled run repeats a step size up to the
+        rounding of the times it lands on)."""
+        return self.dt is not None and abs(dt - self.dt) <= SAME_STEP * dt
 
     def reject_reuse(self) -> None:
         """A factorisation kept from an earlier step failed: start the next steps (1, 2, 4, …

@@ -11,7 +11,10 @@ The one place where scenario fields become model settings (MODEL.md §2–5):
   substructure for the snapshots;
 - the ALi3-P options: α = penalty × the largest diagonal entry of M(q⁰) (the penalty is given
   in 1/s², α in N/m), raised at small steps so that (Δt²/4)α stays at least ρ_min times that
-  mass; tolerances relative to the coordinate scale L.
+  mass; tolerances relative to the coordinate scale L;
+- with ``solver.adaptive``, the step control: ``solver.error_tolerance`` (m) on the
+  coordinates weighted to metres (:attr:`~settether.model.system.TetherSystem.error_scale`),
+  Δt between ``solver.smallest_step`` and ``solver.dt_max``.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 from derivation.kernels import KernelConfig, load_kernels
 from derivation.parameters import ModeCounts, SubstructureProperties
 from settether import analytic
-from settether.integrator import Ali3pOptions, smallest_scaled_penalty
+from settether.integrator import Ali3pOptions, StepControl, smallest_scaled_penalty
 from settether.scenario import Scenario
 
 __all__ = [
@@ -29,6 +32,7 @@ __all__ = [
     "integrator_options",
     "kernel_config",
     "load_model_kernels",
+    "step_control",
 ]
 
 
@@ -105,4 +109,17 @@ def integrator_options(scenario: Scenario, system, q0: np.ndarray) -> Ali3pOptio
         acceleration_tol=scale / solver.dt**2,
         max_iterations=solver.max_iterations,
         max_halvings=solver.max_halvings,
+    )
+
+
+def step_control(scenario: Scenario, system) -> StepControl:
+    """The step-size control of an adaptive run of ``scenario`` (module docstring): the first
+    step ``solver.dt``; Δt_max also at most ``solver.t_end``."""
+    solver = scenario.solver
+    return StepControl(
+        tolerance=solver.error_tolerance,
+        scale=system.error_scale,
+        dt_initial=solver.dt,
+        dt_min=solver.smallest_step,
+        dt_max=min(solver.t_end, solver.dt_max if solver.dt_max is not None else np.inf),
     )

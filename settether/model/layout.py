@@ -26,10 +26,18 @@ SECTION = 12
 KINDS = ("bending-x", "bending-z", "torsion", "axial")
 
 
+#: the static amplitudes η₁…η_t lead every amplitude vector (docs/coordinates.md)
+STATIC_AMPLITUDES = 6
+
+#: the static amplitudes that are end displacements, m: η₁, η₂, η₃ (η₄, η₅ are slopes, η_t a
+#: twist)
+STATIC_DISPLACEMENTS = (0, 1, 2)
+
+
 def amplitude_groups(counts) -> dict[str, np.ndarray]:
     """The amplitude slots of each kind (docs/coordinates.md): bending-x (η₁, η₄, ξ_u),
     bending-z (η₂, η₅, ξ_w), axial (η₃, ξ_a), torsion (η_t, ζ); ``counts`` a ModeCounts."""
-    start = 6
+    start = STATIC_AMPLITUDES
     dynamic = {}
     for name, count in (
         ("bending-x", counts.bending_u),
@@ -41,6 +49,15 @@ def amplitude_groups(counts) -> dict[str, np.ndarray]:
         start += count
     static = {"bending-x": [0, 3], "bending-z": [1, 4], "axial": [2], "torsion": [5]}
     return {k: np.concatenate([static[k], dynamic[k]]).astype(int) for k in KINDS}
+
+
+def displacement_slots(counts) -> np.ndarray:
+    """The amplitude slots whose values are lengths, m: the end displacements η₁, η₂, η₃ and
+    the bending and axial modal amplitudes (their shapes are dimensionless, derivation/modes.py);
+    not the slopes η₄, η₅ nor the twists η_t, ζ (rad). ``counts`` a ModeCounts."""
+    groups = amplitude_groups(counts)
+    modal = [groups[k][groups[k] >= STATIC_AMPLITUDES] for k in ("bending-x", "bending-z", "axial")]
+    return np.sort(np.concatenate([STATIC_DISPLACEMENTS, *modal])).astype(int)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -96,6 +113,13 @@ class Layout:
     def amplitude_matrix(self, q: np.ndarray) -> np.ndarray:
         """a_1…a_n as rows, (n, n_a)."""
         return self.local_x(q)[SECTION:].T
+
+    def length_coordinates(self, slots: np.ndarray) -> np.ndarray:
+        """Indices into q of the section points r_0…r_n and of the amplitude ``slots`` of every
+        substructure (:func:`displacement_slots`): the coordinates that are lengths, m."""
+        points = self._section_index[:, :3].ravel()
+        amplitudes = (SECTION + self.b * np.arange(self.n))[:, None] + np.asarray(slots)[None, :]
+        return np.sort(np.concatenate([points, amplitudes.ravel()]))
 
     @cached_property
     def _y_index(self) -> np.ndarray:

@@ -24,12 +24,14 @@ the co-rotational inertia force is the exact Lagrangian one, MODEL.md §4).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from settether.model.system import TetherSystem
 from settether.results import Recorder
 
-__all__ = ["OutputTracker"]
+__all__ = ["OutputTracker", "stop_times"]
 
 
 class OutputTracker:
@@ -47,7 +49,11 @@ class OutputTracker:
         Times of the centreline snapshots, s; each is taken at the first state within half a
         step of it.
     dt
-        The time step, s (for the snapshot window).
+        The time step, s (for the snapshot window); of an error-controlled run, its smallest
+        step Δt_min (its steps land on the snapshot and output times).
+    interval
+        Store the states at the multiples of this interval instead, s (the first state within
+        dt/2 of each): an error-controlled run's output grid; None: every ``every`` steps.
     """
 
     def __init__(
@@ -58,11 +64,15 @@ class OutputTracker:
         every: int,
         snapshot_times: tuple[float, ...],
         dt: float,
+        interval: float | None = None,
     ) -> None:
         self.system = system
         self.recorder = recorder
         self.every = every
         self.dt = dt
+        self.interval = interval
+        #: the next output time of the ``interval`` grid, s
+        self._next_store = 0.0
         self._pending = sorted(snapshot_times)
         self.dissipated = 0.0
         self.drive_work = 0.0
@@ -85,6 +95,7 @@ class OutputTracker:
         self._raw_twist = self._twist = self.system.twist(q)
         self._last = self._powers(q, qd, lam, t)
         self.store(0, t, q, qd)
+        self._store_due(0, t)  # the interval grid's next output time after t
         self._take_snapshots(t, q)
 
     def accept(self, t: float, q: np.ndarray, qd: np.ndarray, lam: np.ndarray) -> None:
@@ -108,9 +119,18 @@ class OutputTracker:
         raw = self.system.twist(q)
         self._twist += float(np.angle(np.exp(1j * (raw - self._raw_twist))))
         self._raw_twist = raw
-        if k % self.every == 0:
+        if self._store_due(k, t):
             self.store(k, t, q, qd, residual)
         self._take_snapshots(t, q)
+
+    def _store_due(self, k: int, t: float) -> bool:
+        """Whether step k, reaching t, is stored (and, on the interval grid, the next due)."""
+        if self.interval is None:
+            return k % self.every == 0
+        if t < self._next_store - 0.5 * self.dt:
+            return False
+        self._next_store = (math.floor((t + 0.5 * self.dt) / self.interval) + 1) * self.interval
+        return True
 
     def store(
         self, k: int, t: float, q: np.ndarray, qd: np.ndarray, residual: float | None = None
@@ -146,3 +166,15 @@ class OutputTracker:
         """The centreline, root to tip, (n·(stations − 1) + 1, 3), global, m."""
         points = self.system.centreline(q)
         return np.vstack([points[0], points[1:, 1:].reshape(-1, 3)])
+
+
+def stop_times(scenario) -> list[float]:
+    """The times an error-controlled run of ``scenario`` lands on, s: its output grid (the
+    multiples of ``output.every`` · ``solver.dt``), snapshot and frame times before t_end."""
+    t_end, output = scenario.solver.t_end, scenario.output
+    interval = output.every * scenario.solver.dt
+    times = [j * interval for j in range(1, math.ceil(t_end / interval))]
+    if output.frame_interval > 0.0:
+        frames = math.ceil(t_end / output.frame_interval)
+        times += [j * output.frame_interval for j in range(1, frames)]
+    return times + [t for t in output.snapshot_times if t < t_end]

@@ -15,11 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from settether.integrator import ConvergenceError, consistent_initial_state, integrate
-from settether.model.config import integrator_options, load_model_kernels
+from settether.integrator import (
+    ConvergenceError,
+    consistent_initial_state,
+    integrate,
+    integrate_adaptive,
+)
+from settether.model.config import integrator_options, load_model_kernels, step_control
 from settether.model.initial import initial_configuration
 from settether.model.layout import Layout
-from settether.model.outputs import OutputTracker
+from settether.model.outputs import OutputTracker, stop_times
 from settether.model.system import TetherSystem
 from settether.results import Recorder, RunResult
 from settether.scenario import Scenario
@@ -66,16 +71,18 @@ def run(
     started = time.perf_counter()
     system, q0 = build_system(scenario, kernels)
     options = integrator_options(scenario, system, q0)
-    n_steps = math.ceil(scenario.solver.t_end / scenario.solver.dt - 1e-9)
-    recorder = Recorder(
-        stream_directory, frame_interval=scenario.output.frame_interval, dt=scenario.solver.dt
-    )
+    solver = scenario.solver
+    n_steps = math.ceil(solver.t_end / solver.dt - 1e-9)
+    # an adaptive run lands on its output, snapshot and frame times: they are taken there
+    window = solver.smallest_step if solver.adaptive else solver.dt
+    recorder = Recorder(stream_directory, frame_interval=scenario.output.frame_interval, dt=window)
     tracker = OutputTracker(
         system=system,
         recorder=recorder,
         every=scenario.output.every,
         snapshot_times=scenario.output.snapshot_times,
-        dt=scenario.solver.dt,
+        dt=window,
+        interval=scenario.output.every * solver.dt if solver.adaptive else None,
     )
     statistics = {
         "n_coordinates": system.n_coordinates,
@@ -107,10 +114,17 @@ def run(
         def accept(new_state) -> None:
             tracker.accept(new_state.t, new_state.q, new_state.qd, new_state.lam)
 
-        result = integrate(
-            system, state, n_steps, options, observer=observe, record_every=0,
-            accepted=accept, t_end=scenario.solver.t_end,
-        )  # fmt: skip
+        if solver.adaptive:
+            result = integrate_adaptive(
+                system, state, solver.t_end, options, step_control(scenario, system),
+                stops=stop_times(scenario), observer=observe, accepted=accept,
+                record_stops=False,
+            )  # fmt: skip
+        else:
+            result = integrate(
+                system, state, n_steps, options, observer=observe, record_every=0,
+                accepted=accept, t_end=solver.t_end,
+            )  # fmt: skip
         final = result.final
         if tracker.stored_step != result.stats.steps:  # the last state reached, always stored
             tracker.store(result.stats.steps, final.t, final.q, final.qd)

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 
 from derivation.kernels import KERNEL_NAMES
 from settether.model import contactor, drive
-from settether.model.layout import SECTION, BlockPattern, Layout
+from settether.model.layout import SECTION, BlockPattern, Layout, displacement_slots
 from settether.scenario import Scenario
 
 __all__ = ["TetherSystem"]
@@ -69,6 +69,27 @@ class TetherSystem:
         #: outputs are views, overwritten by the next call of the same kernel
         self._k = {name: kernels.numeric(name).into for name in KERNEL_NAMES}
         self._drag = scenario.drag.enabled
+
+    @property
+    def length_coordinates(self) -> np.ndarray:
+        """Indices into q of the coordinates that are lengths, m: the section points and the
+        displacement amplitudes (:meth:`~settether.model.layout.Layout.length_coordinates`);
+        the unit vectors u, v, w, the slopes and the twists are dimensionless."""
+        return self.layout.length_coordinates(displacement_slots(self.kernels.config.modes))
+
+    @property
+    def error_scale(self) -> np.ndarray:
+        """Weights of the coordinates' local errors in an error-controlled run
+        (:class:`~settether.integrator.adaptive.StepControl`): 1 for the lengths, m
+        (:attr:`length_coordinates`), 0 for the unit vectors, slopes and twists. Weighted by
+        the substructure length instead (the arm of a frame's rotation), the estimate sees the
+        ringing of the fast modes the steps do not resolve (the sections' rotation about the
+        tether axis: u, w, η_t, ζ), which the trapezoidal rule (ρ∞ = 1) keeps nearly undamped
+        once a change of Δt has excited it: on set30-super-n6 at 1e-5 m the steps fell to
+        0.03 s after 60 s and stayed there, where the points measured alone took 0.25 s."""
+        scale = np.zeros(self.n_coordinates)
+        scale[self.length_coordinates] = 1.0
+        return scale
 
     # ---- helpers -------------------------------------------------------------------------
     def _scatter(self, local: np.ndarray) -> np.ndarray:

@@ -107,6 +107,43 @@ def test_unknown_top_level_key_and_missing_file(tmp_path):
         load_scenario(bad)
 
 
+@pytest.mark.parametrize(
+    ("overrides", "fragment"),
+    [
+        (["solver.dt_min=0.01"], "solver.dt_min = 0.01 needs solver.adaptive = true"),
+        (["solver.dt_max=1"], "solver.dt_max = 1.0 needs solver.adaptive = true"),
+        (["solver.adaptive=1"], "solver.adaptive = 1 must be true or false"),
+        (
+            ["solver.adaptive=true", "solver.dt_min=0.1"],
+            "solver.dt_min = 0.1 exceeds the first step solver.dt = 0.05",
+        ),
+        (
+            ["solver.adaptive=true", "solver.dt_max=0.01"],
+            "solver.dt_max = 0.01 is below the first step solver.dt = 0.05",
+        ),
+        (
+            ["solver.adaptive=true", "solver.error_tolerance=0"],
+            "solver.error_tolerance = 0.0 is out of range; allowed: a number > 0 (m)",
+        ),
+        (
+            ["solver.adaptive=true", "model='ancf'", "damping.law='kelvin-voigt'"],
+            "solver.adaptive = true is implemented for the substructure model (ffrf) only",
+        ),
+    ],
+)
+def test_invalid_adaptive_settings_name_the_key(overrides, fragment):
+    with pytest.raises(ScenarioError) as info:
+        with_overrides(Scenario(), overrides)
+    assert fragment in str(info.value)
+
+
+def test_the_smallest_adaptive_step_defaults_to_the_halvings_reach():
+    solver = with_overrides(Scenario(), ["solver.adaptive=true"]).solver
+    assert solver.smallest_step == solver.dt / 2**solver.max_halvings
+    solver = with_overrides(Scenario(), ["solver.adaptive=true", "solver.dt_min=1e-3"]).solver
+    assert solver.smallest_step == 1e-3
+
+
 def test_modal_damping_is_ffrf_only():
     with pytest.raises(ScenarioError, match="damping.law = 'modal'"):
         Scenario(model="ancf")
