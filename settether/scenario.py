@@ -556,7 +556,8 @@ class Output(_Validated):
     """What a run stores."""
 
     _section = "output"
-    #: store the state and output quantities every this many steps
+    #: store the state and output quantities every this many steps (with solver.adaptive: at
+    #: the multiples of every · solver.dt, s, the steps landing on them)
     every: int = _param(10, "", ge=1, integer=True)
     #: times of the tether-shape snapshots, s
     snapshot_times: tuple[float, ...] = _param((), "list of s")

@@ -9,7 +9,10 @@ position error (β − 1/6) Δt³ q⃛ + O(Δt⁴); with q⃛ ≈ (q̈_{n+1} −
 
 measured as ε = max_i |s_i e_i| with the weights s = ``StepControl.scale`` (units of the
 tolerance per unit of each coordinate: a system whose coordinates mix lengths with unit vectors
-or angles gives 1 for the lengths and a length for the others, so that ε is in metres).
+or angles gives 1 for the lengths and 0 or a length for the others, so that ε is in metres).
+On a constrained system the estimate also holds the part of q⃛ normal to the constraint
+manifold, in which a step on the manifold does not err: it over-estimates (1.72 times the true
+local error as Δt → 0 on the parallelogram four-bar of the tests).
 
 Controller (Hairer, Nørsett & Wanner, Solving Ordinary Differential Equations I, 2nd ed., §II.4):
 a step is accepted when ε ≤ tol; the next step size is Δt · min(g, max(s, κ (tol/ε)^{1/3}))
@@ -23,6 +26,23 @@ not longer than the proposed Δt, so that a steady run repeats one step size (th
 is kept for the same step size, :meth:`~.tangent.Tangent.built_for`), and no step is shorter
 than Δt_min/2 (stops closer than Δt_min to the previous one are dropped).
 
+Per step size: a step of size Δt takes ``options.at_step(Δt)``, the scaled penalty (Δt²/4) α
+and the tolerances of q̇, q̈ per Δt kept at those of ``options.dt``. With α fixed instead, the
+penalty forces α Φ at a predictor off the constraint manifold grow like Δt² relative to the
+mass, and their curvature, which the tangent leaves out (:mod:`~.ali3p`), stalls Newton: on
+set30-super-n6 at Δt = 0.5 s the second correction was as large as the first (2e-5 m) and a
+step took 5–13 iterations and 3–8 factorisations; with (Δt²/4) α kept, 2.1 and 1.04 (Δt ≈
+0.25 s, 100 s). Newton's position tolerance is raised to ``newton_share`` × the local
+tolerance (the scenario's 3e-10 m, made for refinement studies, left 4.7 iterations per step).
+
+Step-size changes: the trapezoidal rule (ρ∞ = 1) keeps the modes a step does not resolve
+nearly undamped, and each change of Δt excites them (the quasi-static response of a stiff
+mode carries a Δt-dependent error that is left behind as a free oscillation when Δt changes).
+The controller therefore holds Δt until a step is rejected or the error allows growth by
+``hold``. On set30-super-n6 such ringing of the sections' rotation about the tether axis
+(invisible to an estimate on the points) degrades Newton's predictor to 4.6 iterations and 2.7
+factorisations per step at 3e-6 m; at 1e-6 m and below it stays at 2.05 and 1.01.
+
 Predictor: Newton starts from the trapezoidal rule's own solution for an acceleration
 extrapolated linearly from the last two accepted steps,
 
@@ -30,7 +50,9 @@ extrapolated linearly from the last two accepted steps,
     qᵖ_{n+1} = q_n + Δt q̇_n + (Δt²/4)(q̈_n + q̈ᵖ_{n+1}),
 
 whose error is O(Δt⁴), against O(Δt³) for the Taylor predictor q_n + Δt q̇_n + (Δt²/2) q̈_n
-that the first step uses (the difference of the two is the error estimate above, doubled).
+that the first step uses (the two differ by (Δt³/4) q⃛, three times the error estimate). On
+set30-super-n6 at Δt = 0.2 s it starts Newton 5–10 times closer (5e-7 to 1e-6 m against
+2e-6 to 6e-6 m).
 """
 
 from __future__ import annotations
@@ -88,8 +110,8 @@ class StepControl:
     #: Newton's position tolerance is raised to this fraction of ``tolerance`` (when larger
     #: than the options'): its stopping error then stays far below the local error allowed,
     #: and a large step is not held to a tolerance made for the smallest ones (measured on
-    #: set30-super-n6 at Δt = 0.25 s: 2.1 iterations per step at 1e-2 and 1e-3, 4.7 at the
-    #: scenario's 3e-10 m)
+    #: set30-super-n6 over 100 s at 1e-5 m, Δt ≈ 0.25 s: 2.1 iterations per step at shares 1e-2
+    #: and 1e-3, 4.7 at the scenario's 3e-10 m)
     newton_share: float = 1e-2
 
     def __post_init__(self) -> None:
@@ -112,6 +134,8 @@ class StepControl:
             raise ValueError(f"safety must be in (0, 1), got {self.safety!r}")
         if not self.max_growth > 1.0:
             raise ValueError(f"max_growth must exceed 1, got {self.max_growth!r}")
+        if not 1.0 <= self.hold <= self.max_growth:
+            raise ValueError(f"hold must be in [1, max_growth], got {self.hold!r}")
         for name in ("max_shrink", "newton_shrink", "newton_share"):
             if not 0.0 < getattr(self, name) < 1.0:
                 raise ValueError(f"{name} must be in (0, 1), got {getattr(self, name)!r}")

@@ -132,6 +132,7 @@ def test_stops_closer_than_the_spacing_are_dropped():
         ({"dt_max": 1e-3}, "dt_initial <= dt_max"),
         ({"safety": 1.5}, "safety"),
         ({"max_growth": 1.0}, "max_growth"),
+        ({"hold": 3.0}, "hold"),
         ({"scale": -np.ones(4)}, "scale"),
     ],
 )
