@@ -520,8 +520,10 @@ class Solver(_Validated):
     #: the snapshot and frame times and t_end
     adaptive: bool = _param(False, "bool")
     #: with adaptive: the local position error allowed per step, m (the Zienkiewicz–Xie
-    #: estimate on the section points and displacement amplitudes)
-    error_tolerance: float = _param(1e-6, "m", gt=0)
+    #: estimate on the section points and displacement amplitudes); the default kept Newton at
+    #: 2.03 iterations per step over 20,000 s of set30-super-n6, where 1e-6 rose to 4.05
+    #: (README, error-controlled steps)
+    error_tolerance: float = _param(4e-7, "m", gt=0)
     #: with adaptive: the smallest step, s (omitted: dt / 2^max_halvings, as small as a
     #: fixed-step run's halvings go)
     dt_min: float | None = _param(None, "s", gt=0, optional=True)
