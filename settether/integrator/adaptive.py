@@ -43,8 +43,8 @@ The controller therefore holds Δt until a step is rejected or the error allows 
 (invisible to an estimate on the points) degrades Newton's predictor to 4.6 iterations and 2.7
 factorisations per step at 3e-6 m over 1500 s; at 1e-6 m it stays at 2.05 and 1.01 over
 1500 s but rises to 4.05 and 2.31 over 20,000 s; at 4e-7 m 2.03 and 1.00 over 20,000 s. A fixed
-Δt = 0.25 s taken through this path from t = 20 s stayed at 2.0 and 1.0 for 900 s: what excites
-the ringing is the change of Δt, not its size.
+Δt = 0.25 s taken through this path from t = 20 s stayed at 2.0 and 1.0 for 900 s, which points
+to the changes of Δt as what excites the ringing.
 
 Predictor: Newton starts from the trapezoidal rule's own solution for an acceleration
 extrapolated linearly from the last two accepted steps,
