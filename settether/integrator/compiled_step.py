@@ -33,7 +33,7 @@ from settether.integrator.compiled_terms import CompiledPlan
 from settether.integrator.linalg import BandedLU
 from settether.integrator.results import StepChunk
 
-__all__ = ["FAILURES", "CompiledStepper", "compiled_step", "compiled_steps"]
+__all__ = ["FAILURES", "SAME_STEP", "CompiledStepper", "compiled_step", "compiled_steps"]
 
 #: the reasons a compiled step fails, by status code (the Python step's words)
 FAILURES = {
@@ -46,6 +46,9 @@ FAILURES = {
     7: "arithmetic error: band solve failed: gbtrs info = {value:.0f}",
     8: "a kernel failed with code {value:.0f}",
 }
+#: step sizes within this relative distance of each other are the same step size (a
+#: factorisation built for one serves the other)
+SAME_STEP = 1e-9
 #: longest run of steps that start with a fresh factorisation after reuse failed (as
 #: :attr:`~.tangent.Tangent.max_backoff`)
 MAX_BACKOFF = 32
@@ -215,10 +218,11 @@ def _project(pattern, work, lapack, jacobian, f, v, b, abar, tol, max_iterations
 def compiled_step(
     evaluations, pattern, work, tangent_state, tangent_dt, lapack,
     q_n, qd_n, qdd_n, lam_n, step_data, dt, alpha, tolerances, limits,
-    q, qd, qdd, lam, report,
+    q, qd, qdd, lam, report, predictor,
 ):  # fmt: skip
     """One trapezoidal ALi3-P step of size ``dt`` (:func:`~.ali3p.step`), the new state
-    written into q, q̇, q̈, λ*.
+    written into q, q̇, q̈, λ*; Newton starts from ``predictor`` when it has n_q entries, else
+    from q_n + Δt q̇_n + (Δt²/2) q̈_n.
 
     ``tangent_state`` = [factorisation valid, factorisations, back-off, fresh steps due],
     ``tangent_dt`` = [Δt of the factorisation]; ``tolerances`` = [position, constraint,
@@ -252,10 +256,13 @@ def compiled_step(
     c2 = 4.0 / (dt * dt)
     qd_hat = -c1 * q_n - qd_n
     qdd_hat = -c2 * q_n - (4.0 / dt) * qd_n - qdd_n
-    q[:] = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
+    if predictor.size == n_q:
+        q[:] = predictor
+    else:
+        q[:] = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
     lam[:] = lam_n
     valid = tangent_state[0] != 0
-    if tangent_dt[0] != dt:
+    if not abs(dt - tangent_dt[0]) <= SAME_STEP * dt:  # not built for this step size
         valid = False
     elif tangent_state[3] > 0:
         tangent_state[3] -= 1
@@ -433,7 +440,7 @@ def compiled_steps(
         compiled_step(
             evaluations, pattern, work, tangent_state, tangent_dt, lapack,
             q_n, qd_n, qdd_n, lam_n, step_data[k], dts[k], alpha, tolerances, limits,
-            Q[k], QD[k], QDD[k], LAM[k], reports[k],
+            Q[k], QD[k], QDD[k], LAM[k], reports[k], middle[:0],
         )  # fmt: skip
         if reports[k, 0] != 0:
             return k
@@ -451,6 +458,8 @@ def compiled_steps(
 
 
 # ---- the Python side -------------------------------------------------------------------------
+#: the ``predictor`` argument of :func:`compiled_step` that asks for the Taylor predictor
+_NO_PREDICTOR = np.zeros(0)
 #: the tangent's terms in the order they are summed, and their weights' meaning (f_q above)
 TERM_ORDER = ("M", "dQ_dqd", "dQ_dq", "dMa_dq", "H")
 
@@ -553,10 +562,11 @@ class CompiledStepper:
             self._options = (options, (alpha, tolerances, limits))
         return self._options[1]
 
-    def step(self, state, dt: float, options) -> tuple:
-        """One step of size ``dt`` from ``state`` (:func:`~.ali3p.step`): the new (q, q̇, q̈,
-        λ*) and the step's report (:func:`compiled_step`), or a failure: (None, (reason,
-        iterations, last max|Δq|, max|Φ|))."""
+    def step(self, state, dt: float, options, predictor: np.ndarray | None = None) -> tuple:
+        """One step of size ``dt`` from ``state`` (:func:`~.ali3p.step`, Newton from
+        ``predictor`` when given): the new (q, q̇, q̈, λ*) and the step's report
+        (:func:`compiled_step`), or a failure: (None, (reason, iterations, last max|Δq|,
+        max|Φ|))."""
         alpha, tolerances, limits = self._settings(options)
         q, qd, qdd = np.empty_like(state.q), np.empty_like(state.q), np.empty_like(state.q)
         lam = np.empty_like(state.lam)
@@ -566,6 +576,7 @@ class CompiledStepper:
             self._tangent_dt, self._lapack, state.q, state.qd, state.qdd, state.lam,
             self.plan.step_data(state.t + dt), dt, alpha, tolerances, limits,
             q, qd, qdd, lam, report,
+            _NO_PREDICTOR if predictor is None else np.ascontiguousarray(predictor, dtype=float),
         )  # fmt: skip
         status = int(report[0])
         if status:

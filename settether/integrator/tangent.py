@@ -7,13 +7,13 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from settether.integrator.compiled_step import CompiledStepper
+from settether.integrator.compiled_step import SAME_STEP, CompiledStepper
 from settether.integrator.compiled_terms import CompiledTerms
 from settether.integrator.linalg import BandedLU, factorise
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.terms import StepTerms, csr
 
-__all__ = ["Tangent", "TangentPattern"]
+__all__ = ["SAME_STEP", "Tangent", "TangentPattern"]
 
 
 def is_present(matrix: sp.spmatrix, n: int) -> bool:
@@ -203,6 +203,12 @@ class Tangent:
             plan = system.compiled_plan()
             self._compiled = (system, None if plan is None else CompiledStepper(plan))
         return self._compiled[1]
+
+    def built_for(self, dt: float) -> bool:
+        """Whether the factorisation was built for the step size ``dt`` (to round-off: within
+        :data:`SAME_STEP` relative; an error-controlled run repeats a step size up to the
+        rounding of the times it lands on)."""
+        return self.dt is not None and abs(dt - self.dt) <= SAME_STEP * dt
 
     def reject_reuse(self) -> None:
         """A factorisation kept from an earlier step failed: start the next steps (1, 2, 4, …
