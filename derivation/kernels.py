@@ -295,7 +295,7 @@ def load_kernels(
     config
         The configuration.
     options
-        C compiler options (default: :class:`CompileOptions`, -O1).
+        C compiler options (default: :class:`CompileOptions`).
     force
         Rebuild even when the cache holds a valid entry.
     """
@@ -382,9 +382,9 @@ def build_functions(data: KernelData) -> list[ca.Function]:
     phi_y = ca.jacobian(phi, y)
     gamma = ca.jtimes(ca.mtimes(phi_y, yd), y, yd)
     H = ca.hessian(ca.dot(lam, phi), y)[0]
-    Ma = ca.mtimes(M, a_in)
-    Q = Qv + Qe + Qd + Qf
-    M_xdd = mass_times(x, xdd, data)
+    dQv_dx, dQv_dxd = quadratic_velocity_jacobians(x, xd, data)
+    Q_rest = Qe + Qd + Qf  # linear in x and ẋ: its Jacobians by automatic differentiation
+    Q = Qv + Q_rest
     # the fused kernels of the integrator's fast path: one call per Newton iteration and one
     # per tangent (the same expressions as the separate kernels, each Jacobian summed here)
     step_inputs = {"x": x, "xd": xd, "xdd": xdd, "a0": a0, "f": f, "y": y}
@@ -397,14 +397,18 @@ def build_functions(data: KernelData) -> list[ca.Function]:
 
     return [
         kernel("mass", {"x": x}, {"M": M}),
-        kernel("mass_product_jacobian", {"x": x, "a": a_in}, {"dMa_dx": ca.jacobian(Ma, x)}),
         kernel(
-            "forces", {"x": x, "xd": xd, "a0": a0, "f": f}, {"Q": Qv + Qe + Qd + Qf}
+            "mass_product_jacobian",
+            {"x": x, "a": a_in},
+            {"dMa_dx": mass_product_jacobian(x, a_in, data)},
+        ),
+        kernel(
+            "forces", {"x": x, "xd": xd, "a0": a0, "f": f}, {"Q": Q}
         ),  # the Newton residual's forces, without the Jacobians the tangent alone needs
         kernel(
             "inertial",
             {"x": x, "xd": xd},
-            {"Qv": Qv, "dQv_dx": ca.jacobian(Qv, x), "dQv_dxd": ca.jacobian(Qv, xd)},
+            {"Qv": Qv, "dQv_dx": dQv_dx, "dQv_dxd": dQv_dxd},
         ),
         kernel("elastic", {"x": x, "a0": a0}, {"Qe": Qe, "dQe_dx": ca.jacobian(Qe, x)}),
         kernel("damping", {"xd": xd}, {"Qd": Qd, "dQd_dxd": ca.jacobian(Qd, xd)}),
@@ -415,15 +419,17 @@ def build_functions(data: KernelData) -> list[ca.Function]:
         kernel("kinetic_energy", {"x": x, "xd": xd}, {"T": T}),
         kernel("strain_energy", {"x": x, "a0": a0}, {"U": U}),
         kernel("centreline", {"x": x}, {"r": centreline_points(x, data)}),
-        kernel("newton", step_inputs, {"r": M_xdd - Q, "phi": phi, "phi_y": phi_y}),
+        kernel(
+            "newton", step_inputs, {"r": mass_times(x, xdd, data) - Q, "phi": phi, "phi_y": phi_y}
+        ),
         kernel(
             "tangent",
             {**step_inputs, "lam": lam},
             {
                 "M": M,
-                "dQ_dx": ca.jacobian(Q, x),
-                "dQ_dxd": ca.jacobian(Q, xd),
-                "dMa_dx": ca.jacobian(M_xdd, x),
+                "dQ_dx": dQv_dx + ca.jacobian(Q_rest, x),
+                "dQ_dxd": dQv_dxd + ca.jacobian(Q_rest, xd),
+                "dMa_dx": mass_product_jacobian(x, xdd, data),
                 "H": H,
             },
         ),
@@ -441,24 +447,107 @@ def _frame_offset(y: float, shapes: np.ndarray, a: ca.SX) -> ca.SX:
     return ca.DM([0.0, y, 0.0]) + ca.mtimes(ca.DM(shapes), a)
 
 
-def nodal_velocity_matrix(x: ca.SX, data: KernelData) -> ca.SX:
-    """B(x), (3(m+1), b): the stacked v_j = B_j ẋ (eq. 15-16), B_j = ∂r_j/∂x."""
-    _, rotation, a = _split(x)
-    eye = ca.SX.eye(3)
-    rows = []
-    for y_j, shapes in zip(data.node_y, data.node_shapes, strict=True):
-        c = _frame_offset(float(y_j), shapes, a)
-        rows.append(
-            ca.horzcat(eye, c[0] * eye, c[1] * eye, c[2] * eye, ca.mtimes(rotation, shapes))
-        )
-    return ca.vertcat(*rows)
+def _modal_displacements(z: ca.SX, data: KernelData) -> ca.SX:
+    """[S_0 z_a … S_m z_a], (3, m+1): the modal displacements at the nodes of the amplitudes
+    z_a = z[12:] (eq. 2, 14), frame components."""
+    stacked = np.asarray(data.node_shapes).reshape(-1, data.n_amplitudes)  # row 3j + p: S_j[p]
+    return ca.reshape(ca.mtimes(_sparse(stacked), z[SECTION_SIZE:]), 3, len(data.node_y))
+
+
+def _section_weights(x: ca.SX, data: KernelData) -> ca.SX:
+    """ξ(x), (m+1, 4): row j = [1, ȳ_j + S_j a], the weights of r, u, v, w in the node
+    position r_j = r + A (ȳ_j + S_j a) (eq. 1-2), so that B_j = ∂r_j/∂x = [ξ_jᵀ ⊗ I₃, A S_j]
+    (eq. 15-16)."""
+    frame_y = np.zeros((3, len(data.node_y)))
+    frame_y[1] = data.node_y
+    offsets = ca.DM(frame_y) + _modal_displacements(x, data)
+    return ca.vertcat(ca.DM.ones(1, len(data.node_y)), offsets).T
+
+
+def _rate_weights(z: ca.SX, data: KernelData) -> ca.SX:
+    """ζ(z), (m+1, 4): row j = [0, S_j z_a], so that ∂(B_j z)/∂x = [ζ_jᵀ ⊗ I₃, Z S_j] with
+    Z = [z_u z_v z_w] (B_j z = z_r + Σ_i (ȳ_j + S_j a)_i z_i + A S_j z_a is affine in a and A,
+    so this Jacobian does not depend on x)."""
+    return ca.vertcat(ca.DM.zeros(1, len(data.node_y)), _modal_displacements(z, data)).T
+
+
+def nodal_velocities(x: ca.SX, z: ca.SX, data: KernelData) -> ca.SX:
+    """B(x) z, (3(m+1),): v_j = B_j z = [z_r z_u z_v z_w] ξ_j + A S_j z_a stacked (eq. 15-16);
+    with z = ẋ the node velocities, m/s."""
+    _, rotation, _ = _split(x)
+    section = ca.reshape(z[:SECTION_SIZE], 3, 4)
+    V = ca.mtimes(section, _section_weights(x, data).T)
+    return ca.vec(V + ca.mtimes(rotation, _modal_displacements(z, data)))
 
 
 def nodal_velocity_rate(xd: ca.SX, data: KernelData) -> ca.SX:
     """Ḃ ẋ, (3(m+1),): Ḃ_j ẋ = 2 [u̇ v̇ ẇ] S_j ȧ (eq. 19), m/s²."""
-    _, rotation_rate, ad = _split(xd)
-    return ca.vertcat(
-        *[2.0 * ca.mtimes(rotation_rate, ca.mtimes(ca.DM(S), ad)) for S in data.node_shapes]
+    _, rotation_rate, _ = _split(xd)
+    return ca.vec(2.0 * ca.mtimes(rotation_rate, _modal_displacements(xd, data)))
+
+
+def _transpose_times(x: ca.SX, g: ca.SX, data: KernelData) -> ca.SX:
+    """B(x)ᵀ g, (b,), for g (3(m+1),) stacked per node: Σ_j B_jᵀ g_j = [G ξ (the r, u, v, w
+    rows), Σ_j S_jᵀ Aᵀ g_j] with G = [g_0 … g_m] (3, m+1)."""
+    _, rotation, _ = _split(x)
+    G = ca.reshape(g, 3, len(data.node_y))
+    stacked = np.asarray(data.node_shapes).reshape(-1, data.n_amplitudes)
+    modal = ca.mtimes(_sparse(stacked).T, ca.vec(ca.mtimes(rotation.T, G)))
+    return ca.vertcat(ca.vec(ca.mtimes(G, _section_weights(x, data))), modal)
+
+
+def _stacked_shapes(data: KernelData) -> np.ndarray:
+    """Ŝ, (m+1, 3 n_a): row j is S_j in column-major order, Ŝ[j, p + 3l] = S_j[p, l]."""
+    shapes = np.asarray(data.node_shapes)
+    return shapes.transpose(0, 2, 1).reshape(shapes.shape[0], -1)
+
+
+def nodal_product(xi: ca.SX, Xi: ca.SX, eta: ca.SX, Eta: ca.SX, data: KernelData) -> ca.SX:
+    """Σ_jk M_FEM,jk X_jᵀ Y_k, (b, b), of nodal matrices X_j = [ξ_jᵀ ⊗ I₃, Ξ S_j] and
+    Y_k = [η_kᵀ ⊗ I₃, H S_k] (ξ, η (m+1, 4); Ξ, H (3, 3)), as B_j and ∂(B_j z)/∂x are.
+
+    The sum over the nodes is taken on the constants, once: with Ŝ of :func:`_stacked_shapes`
+    and W_pq = Σ_jk M_FEM,jk S_j[p, :]ᵀ S_k[q, :] the blocks are
+
+        [r u v w] × [r u v w]:  (ξᵀ M_FEM η) ⊗ I₃
+        [r u v w]_i × a:        H (ξᵀ M_FEM Ŝ)_i      (row i reshaped to 3 × n_a)
+        a × [r u v w]_i:        (ηᵀ M_FEM Ŝ)_iᵀ Ξᵀ
+        a × a:                  Σ_pq (Ξᵀ H)_pq W_pq
+
+    which is the product Xᵀ (M_FEM ⊗ I₃) Y (eq. 18) in a fraction of its operations.
+    """
+    n_a = data.n_amplitudes
+    fe_mass = np.asarray(data.fe_mass)
+    shapes = np.asarray(data.node_shapes)
+    weighted = _sparse(fe_mass @ _stacked_shapes(data))
+    # W[l + n_a l', p + 3q] = W_pq[l, l'], the column-major vec of each W_pq
+    gram = np.einsum("jk,jpl,kqr->rlqp", fe_mass, shapes, shapes).reshape(n_a * n_a, 9)
+    frame = ca.kron(ca.mtimes(xi.T, ca.mtimes(_sparse(fe_mass), eta)), ca.DM.eye(3))
+    left, right = ca.mtimes(xi.T, weighted), ca.mtimes(eta.T, weighted)
+    frame_modal = ca.vertcat(*[ca.mtimes(Eta, ca.reshape(left[i, :], 3, n_a)) for i in range(4)])
+    modal_frame = ca.horzcat(
+        *[ca.mtimes(ca.reshape(right[i, :], 3, n_a).T, Xi.T) for i in range(4)]
+    )
+    modal = ca.reshape(ca.mtimes(_sparse(gram), ca.vec(ca.mtimes(Xi.T, Eta))), n_a, n_a)
+    return ca.blockcat([[frame, frame_modal], [modal_frame, modal]])
+
+
+def _transpose_jacobian(g: ca.SX, data: KernelData) -> ca.SX:
+    """∂(B(x)ᵀ g)/∂x at a fixed g (3(m+1),), (b, b).
+
+    B_jᵀ g_j = [g_j, (ȳ_j + S_j a)_i g_j, S_jᵀ Aᵀ g_j] depends on x through a in its u, v, w
+    rows and through A in its amplitude rows, both with R_i = Σ_j g_j S_j[i, :] (3 × n_a):
+    the (u, v, w)_i × a block is R_i and the a × (u, v, w)_i block R_iᵀ.
+    """
+    n_a = data.n_amplitudes
+    R = ca.mtimes(ca.reshape(g, 3, len(data.node_y)), _sparse(_stacked_shapes(data)))
+    blocks = [R[:, i::3] for i in range(3)]
+    return ca.blockcat(
+        [
+            [ca.SX(3, SECTION_SIZE + n_a)],
+            [ca.horzcat(ca.SX(9, SECTION_SIZE), ca.vertcat(*blocks))],
+            [ca.horzcat(ca.SX(n_a, 3), *[R_i.T for R_i in blocks], ca.SX(n_a, n_a))],
+        ]
     )
 
 
@@ -469,13 +558,20 @@ def _spin_rate_gradient(x: ca.SX) -> ca.SX:
     return ca.vertcat(ca.SX.zeros(3), -0.5 * w, ca.SX.zeros(3), 0.5 * u, ca.SX.zeros(n_a))
 
 
+def _fe_mass(data: KernelData) -> ca.DM:
+    """M_FEM ⊗ I₃, (3(m+1), 3(m+1)), the linear elements' mass on the stacked v_j (eq. 11), kg."""
+    return _sparse(np.kron(data.fe_mass, np.eye(3)))
+
+
 def mass_matrix(x: ca.SX, data: KernelData) -> ca.SX:
-    """M(x) = Bᵀ M_FEM B (eq. 18) + the section rotary-inertia mass, (b, b), kg.
+    """M(x) = Bᵀ M_FEM B (eq. 18, by :func:`nodal_product`) + the section rotary-inertia mass
+    ρJ (l h hᵀ + h τᵀ + τ hᵀ + G), (b, b), kg.
 
     Built from its upper triangle, so that it is symmetric to the last bit.
     """
-    B = nodal_velocity_matrix(x, data)
-    M = ca.mtimes(B.T, ca.mtimes(_sparse(np.kron(data.fe_mass, np.eye(3))), B))
+    _, rotation, _ = _split(x)
+    xi = _section_weights(x, data)
+    M = nodal_product(xi, rotation, xi, rotation, data)
     if data.rho_J != 0.0:
         h = _spin_rate_gradient(x)
         tau = ca.vertcat(ca.DM.zeros(SECTION_SIZE), ca.DM(data.twist_integral))
@@ -487,23 +583,42 @@ def mass_matrix(x: ca.SX, data: KernelData) -> ca.SX:
 
 def mass_times(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
     """M(x) a, (b,), without forming M: Bᵀ (M_FEM (B a)) (eq. 18) plus the rotary-inertia
-    part ρJ (l h (h·a) + h (τ·a) + τ (h·a) + G a) of :func:`mass_matrix`: the same product in
-    about a quarter of the operations."""
-    B = nodal_velocity_matrix(x, data)
-    Ma = ca.mtimes(B.T, ca.mtimes(_sparse(np.kron(data.fe_mass, np.eye(3))), ca.mtimes(B, a)))
-    if data.rho_J != 0.0:
-        h = _spin_rate_gradient(x)
-        tau = ca.vertcat(ca.DM.zeros(SECTION_SIZE), ca.DM(data.twist_integral))
-        gram = ca.diagcat(ca.DM.zeros(SECTION_SIZE, SECTION_SIZE), ca.DM(data.twist_gram))
-        h_a, tau_a = ca.dot(h, a), ca.dot(tau, a)
-        Ma = Ma + data.rho_J * (data.length * h * h_a + h * tau_a + tau * h_a + ca.mtimes(gram, a))
-    return Ma
+    part of :func:`mass_matrix`: the same product in a fraction of the operations."""
+    g = ca.mtimes(_fe_mass(data), nodal_velocities(x, a, data))
+    return _transpose_times(x, g, data) + _rotary_mass_times(x, a, data)
+
+
+def _rotary_mass_times(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
+    """ρJ (l h (h·a) + h (τ·a) + τ (h·a) + G a), (b,): the rotary-inertia part of M(x) a."""
+    if data.rho_J == 0.0:
+        return ca.SX(x.numel(), 1)
+    h = _spin_rate_gradient(x)
+    tau = ca.vertcat(ca.DM.zeros(SECTION_SIZE), ca.DM(data.twist_integral))
+    gram = ca.diagcat(ca.DM.zeros(SECTION_SIZE, SECTION_SIZE), ca.DM(data.twist_gram))
+    h_a, tau_a = ca.dot(h, a), ca.dot(tau, a)
+    return data.rho_J * (data.length * h * h_a + h * tau_a + tau * h_a + ca.mtimes(gram, a))
+
+
+def mass_product_jacobian(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
+    """∂(M(x) a)/∂x, (b, b), for a vector a independent of x.
+
+    Line part: ∂(Bᵀ g)/∂x at g = M_FEM B a (:func:`_transpose_jacobian`) plus
+    Bᵀ M_FEM ∂(B a)/∂x (:func:`nodal_product`, ∂(B a)/∂x independent of x); rotary part by
+    automatic differentiation.
+    """
+    _, rotation, _ = _split(x)
+    _, rotation_a, _ = _split(a)
+    g = ca.mtimes(_fe_mass(data), nodal_velocities(x, a, data))
+    line = nodal_product(
+        _section_weights(x, data), rotation, _rate_weights(a, data), rotation_a, data
+    )
+    return _transpose_jacobian(g, data) + line + ca.jacobian(_rotary_mass_times(x, a, data), x)
 
 
 def kinetic_energy(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:
     """T(x, ẋ) = ½ vᵀ M_FEM v (eq. 17) + T_rot (MODEL.md §4), J."""
-    v = ca.mtimes(nodal_velocity_matrix(x, data), xd)
-    T = 0.5 * ca.dot(v, ca.mtimes(_sparse(np.kron(data.fe_mass, np.eye(3))), v))
+    v = nodal_velocities(x, xd, data)
+    T = 0.5 * ca.dot(v, ca.mtimes(_fe_mass(data), v))
     return T + rotary_kinetic_energy(x, xd, data)
 
 
@@ -522,13 +637,42 @@ def quadratic_velocity_force(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:
     Line part −Bᵀ M_FEM Ḃ ẋ with Ḃ_j ẋ = 2 [u̇ v̇ ẇ] S_j ȧ (eq. 19); rotary part from
     Lagrange's equations by automatic differentiation, ∂T_rot/∂x − (∂²T_rot/∂ẋ∂x) ẋ.
     """
-    B = nodal_velocity_matrix(x, data)
-    MF = _sparse(np.kron(data.fe_mass, np.eye(3)))
-    Qv = -ca.mtimes(B.T, ca.mtimes(MF, nodal_velocity_rate(xd, data)))
+    g = ca.mtimes(_fe_mass(data), nodal_velocity_rate(xd, data))
+    return _rotary_quadratic_velocity_force(x, xd, data) - _transpose_times(x, g, data)
+
+
+def _rotary_quadratic_velocity_force(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:
+    """∂T_rot/∂x − (∂²T_rot/∂ẋ∂x) ẋ, (b,): the rotary part of Q_v."""
     if data.rho_J == 0.0:
-        return Qv
+        return ca.SX(x.numel(), 1)
     T_rot = rotary_kinetic_energy(x, xd, data)
-    return Qv + ca.gradient(T_rot, x) - ca.jtimes(ca.gradient(T_rot, xd), x, xd)
+    return ca.gradient(T_rot, x) - ca.jtimes(ca.gradient(T_rot, xd), x, xd)
+
+
+def quadratic_velocity_jacobians(x: ca.SX, xd: ca.SX, data: KernelData) -> tuple[ca.SX, ca.SX]:
+    """(∂Q_v/∂x, ∂Q_v/∂ẋ), each (b, b).
+
+    Line part: Ḃ ẋ = J(ẋ) ẋ with J(z) = ∂(B z)/∂x independent of x and symmetric as a
+    bilinear form (J(p) q = J(q) p), so ∂(Ḃ ẋ)/∂ẋ = 2 J(ẋ): ∂Q_v/∂x = −∂(Bᵀ g)/∂x at
+    g = M_FEM Ḃ ẋ (:func:`_transpose_jacobian`) and ∂Q_v/∂ẋ = −2 Bᵀ M_FEM J(ẋ)
+    (:func:`nodal_product`, the factor −2 (exact) put on J's weights rather than on the
+    product); rotary part by automatic differentiation.
+    """
+    _, rotation, _ = _split(x)
+    _, rotation_rate, _ = _split(xd)
+    g = ca.mtimes(_fe_mass(data), nodal_velocity_rate(xd, data))
+    line = nodal_product(
+        _section_weights(x, data),
+        rotation,
+        -2.0 * _rate_weights(xd, data),
+        -2.0 * rotation_rate,
+        data,
+    )
+    rotary = _rotary_quadratic_velocity_force(x, xd, data)
+    return (
+        _transpose_jacobian(-g, data) + ca.jacobian(rotary, x),
+        line + ca.jacobian(rotary, xd),
+    )
 
 
 def elastic_force(x: ca.SX, a0: ca.SX, data: KernelData) -> ca.SX:

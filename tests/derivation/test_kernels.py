@@ -26,13 +26,13 @@ from derivation.kernels import (
     KernelConfig,
     build_functions,
     load_kernels,
-    nodal_velocity_matrix,
+    nodal_velocities,
     nodal_velocity_rate,
 )
 from tests.support import numpy_substructure as oracle
 
 N = 3  # substructures the test kernels are mapped over
-OPTIONS = CompileOptions(flags=("-O1",))
+OPTIONS = CompileOptions()  # the product's flags
 #: agreement of compiled, SX and NumPy evaluations, relative to the output's largest entry
 RTOL = 1e-12
 
@@ -87,17 +87,7 @@ def sx(kernels):
 @pytest.fixture(scope="session")
 def modes(kernels):
     """The oracle's input: the same mode data, handed over as plain arrays."""
-    d = kernels.data
-    return oracle.SubstructureModes(
-        length=d.length,
-        node_y=d.node_y,
-        node_shapes=d.node_shapes,
-        fe_mass=d.fe_mass,
-        rho_J=d.rho_J,
-        twist_integral=d.twist_integral,
-        twist_gram=d.twist_gram,
-        shape_integral=d.load_integral,
-    )
+    return oracle.modes_of(kernels.data)
 
 
 B = SECTION_SIZE + MODES.n_amplitudes
@@ -220,33 +210,14 @@ def test_fused_newton_and_tangent_kernels_agree_with_the_numpy_oracle(
     ∂Q/∂x, ∂Q/∂ẋ, ∂(M ẍ)/∂x, Σ λ_k ∂²Φ_k/∂y²) against the oracle, term by term."""
     K, C = kernels.data.stiffness, kernels.data.damping
     y = np.vstack([x, end])
-    zero = np.zeros((SECTION_SIZE, B))
-    amplitudes = np.hstack([np.zeros((N_A, SECTION_SIZE)), np.eye(N_A)])
+    stacked = {"x": x, "xd": xd, "xdd": xdd, "a0": a0, "f": f, "y": y, "lam": lam}
     newton, tangent = [], []
     for k in range(N):
-        xk, xdk, xddk = x[:, k], xd[:, k], xdd[:, k]
-        M = oracle.mass_matrix(modes, xk)
-        Q = oracle.quadratic_velocity_forces(modes, xk, xdk)
-        Q = Q + oracle.distributed_load(modes, xk, f[:, k])
-        Q[SECTION_SIZE:] -= K @ (xk[SECTION_SIZE:] - a0[:, k]) + C @ xdk[SECTION_SIZE:]
-        newton.append(
-            {
-                "r": M @ xddk - Q,
-                "phi": oracle.constraints(y[:, k], kernels.data.length, N_A),
-                "phi_y": oracle.constraint_jacobian(y[:, k], N_A),
-            }
+        terms = oracle.step_terms(
+            modes, stiffness=K, damping=C, **{name: v[:, k] for name, v in stacked.items()}
         )
-        dQv_dx, dQv_dxd = oracle.quadratic_velocity_jacobians(modes, xk, xdk)
-        dQf_dx = oracle.distributed_load_jacobian(modes, xk, f[:, k])
-        tangent.append(
-            {
-                "M": M,
-                "dQ_dx": dQv_dx + dQf_dx + np.vstack([zero, -K @ amplitudes]),
-                "dQ_dxd": dQv_dxd + np.vstack([zero, -C @ amplitudes]),
-                "dMa_dx": oracle.mass_product_jacobian(modes, xk, xddk),
-                "H": oracle.constraint_hessian(B + 12, lam[:, k], N_A),
-            }
-        )
+        newton.append(terms[0])
+        tangent.append(terms[1])
     inputs = {"x": x, "xd": xd, "xdd": xdd, "a0": a0, "f": f, "y": y}
     three_way(kernels, sx, "newton", newton, **inputs)
     three_way(kernels, sx, "tangent", tangent, **inputs, lam=lam)
@@ -389,9 +360,10 @@ def test_velocity_rate_is_the_time_derivative_along_a_trajectory(kernels):
     """Ḃ(q̇) q̇ = d/dt (B(q) q̇) − B(q) q̈ along q(t) = q₀ + q₁ t + q₂ t²."""
     data = kernels.data
     x, xd, xdd = ca.SX.sym("x", B), ca.SX.sym("xd", B), ca.SX.sym("xdd", B)
-    B_x = nodal_velocity_matrix(x, data)
-    velocity = ca.Function("v", [x, xd], [ca.mtimes(B_x, xd)])
-    rate = ca.Function("rate", [x, xd, xdd], [nodal_velocity_rate(xd, data), ca.mtimes(B_x, xdd)])
+    velocity = ca.Function("v", [x, xd], [nodal_velocities(x, xd, data)])
+    rate = ca.Function(
+        "rate", [x, xd, xdd], [nodal_velocity_rate(xd, data), nodal_velocities(x, xdd, data)]
+    )
     rng = np.random.default_rng(11)
     q0, q1, q2 = (rng.normal(size=B) for _ in range(3))
 

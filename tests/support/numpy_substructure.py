@@ -405,3 +405,58 @@ def constraint_terms(y: np.ndarray, yd: np.ndarray, n_a: int) -> np.ndarray:
 def constraint_hessian(n_y: int, lam: np.ndarray, n_a: int) -> np.ndarray:
     """H = Σ_k λ_k ∂²Φ_k/∂y², (n_y, n_y), constant since Φ is quadratic in y."""
     return quadratic_jacobian(lambda y: lam @ constraint_jacobian(y, n_a), np.zeros(n_y))
+
+
+def modes_of(data) -> SubstructureModes:
+    """The oracle's input from the kernels' numeric data (any object with the fields of
+    ``derivation.kernels.KernelData``; read by name, nothing of derivation/ is imported)."""
+    return SubstructureModes(
+        length=data.length,
+        node_y=data.node_y,
+        node_shapes=data.node_shapes,
+        fe_mass=data.fe_mass,
+        rho_J=data.rho_J,
+        twist_integral=data.twist_integral,
+        twist_gram=data.twist_gram,
+        shape_integral=data.load_integral,
+    )
+
+
+def step_terms(
+    modes: SubstructureModes,
+    *,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    x: np.ndarray,
+    xd: np.ndarray,
+    xdd: np.ndarray,
+    a0: np.ndarray,
+    f: np.ndarray,
+    y: np.ndarray,
+    lam: np.ndarray,
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The terms of the integrator's fused kernels for one substructure, by name:
+    ``newton`` (r = M ẍ − Q, Φ, Φ_y) and ``tangent`` (M, ∂Q/∂x, ∂Q/∂ẋ, ∂(M ẍ)/∂x,
+    Σ λ_k ∂²Φ_k/∂y²), with Q = Q_v + Q_ext − [0, K (a − a0) + C ȧ] (stiffness K, damping
+    C on the amplitudes)."""
+    n_a = modes.n_a
+    M = mass_matrix(modes, x)
+    Q = quadratic_velocity_forces(modes, x, xd) + distributed_load(modes, x, f)
+    Q[N_SECTION:] -= stiffness @ (x[N_SECTION:] - a0) + damping @ xd[N_SECTION:]
+    newton = {
+        "r": M @ xdd - Q,
+        "phi": constraints(y, modes.length, n_a),
+        "phi_y": constraint_jacobian(y, n_a),
+    }
+    dQv_dx, dQv_dxd = quadratic_velocity_jacobians(modes, x, xd)
+    elastic, dissipative = np.zeros((2, modes.n_x, modes.n_x))
+    elastic[N_SECTION:, N_SECTION:] = -stiffness
+    dissipative[N_SECTION:, N_SECTION:] = -damping
+    tangent = {
+        "M": M,
+        "dQ_dx": dQv_dx + distributed_load_jacobian(modes, x, f) + elastic,
+        "dQ_dxd": dQv_dxd + dissipative,
+        "dMa_dx": mass_product_jacobian(modes, x, xdd),
+        "H": constraint_hessian(y.size, lam, n_a),
+    }
+    return newton, tangent
