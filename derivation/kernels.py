@@ -15,7 +15,11 @@ plus, with rotary inertia, the section's polar inertia ρJ spinning at
 ∫ΘᵀΘ dy. The quadratic-velocity force is Lagrange's, Q_v = ∂T/∂x − (∂²T/∂ẋ∂x) ẋ: for the
 FEM part it is −Bᵀ M_FEM Ḃ ẋ (eq. 19), exact because B is the Jacobian of the nodal positions,
 written out since it is far smaller than its automatic derivative; for the rotary part it
-is taken by automatic differentiation of T_rot. Elastic force Q_e = −K (a − a0) (eq. 6-7),
+is taken by automatic differentiation of T_rot. The FEM part's products (M = Bᵀ M_FEM B,
+B z, Bᵀ g) and its Jacobians (∂Q_v/∂x, ∂Q_v/∂ẋ, ∂(M ẍ)/∂x) are formed in closed form, B being
+affine in a and in A, with the sums over the nodes taken once on the constants
+(:func:`nodal_product`): the kernels a time step evaluates are a quarter of the size of
+their automatic derivatives. Elastic force Q_e = −K (a − a0) (eq. 6-7),
 damping Q_d = −C ȧ (eq. 20 or Kelvin–Voigt), distributed load Q_f = ∫ (∂r/∂x)ᵀ f dy for a
 uniform global f (eq. 21).
 
@@ -420,7 +424,9 @@ def build_functions(data: KernelData) -> list[ca.Function]:
         kernel("strain_energy", {"x": x, "a0": a0}, {"U": U}),
         kernel("centreline", {"x": x}, {"r": centreline_points(x, data)}),
         kernel(
-            "newton", step_inputs, {"r": mass_times(x, xdd, data) - Q, "phi": phi, "phi_y": phi_y}
+            "newton",
+            step_inputs,
+            {"r": inertia_force(x, xd, xdd, data) - Q_rest, "phi": phi, "phi_y": phi_y},
         ),
         kernel(
             "tangent",
@@ -447,53 +453,83 @@ def _frame_offset(y: float, shapes: np.ndarray, a: ca.SX) -> ca.SX:
     return ca.DM([0.0, y, 0.0]) + ca.mtimes(ca.DM(shapes), a)
 
 
+@dataclass(frozen=True)
+class NodalMatrices:
+    """The nodal matrices X_j = [ξ_jᵀ ⊗ I₃, Ξ S_j], j = 0 … m, whose weights
+    ξ_j = c [1, ȳ_j] + [0, S_j z] are affine in an amplitude vector z.
+
+    B_j(x) = ∂r_j/∂x of the node positions r_j = r + A (ȳ_j + S_j a) is (c, z, Ξ) = (1, a, A)
+    (eq. 15-16, :func:`velocity_matrices`); the Jacobian ∂(B_j w)/∂x, independent of x, is
+    (0, w_a, [w_u w_v w_w]) (:func:`velocity_jacobians`).
+    """
+
+    #: c, the weight of the undeformed frame offsets [1, ȳ_j]
+    offset: float
+    #: z, (n_a,)
+    amplitudes: ca.SX
+    #: Ξ, (3, 3)
+    rotation: ca.SX
+
+
+def velocity_matrices(x: ca.SX) -> NodalMatrices:
+    """B_j(x) = ∂r_j/∂x = [[1, ȳ_j + S_j a]ᵀ ⊗ I₃, A S_j] (eq. 15-16)."""
+    _, rotation, a = _split(x)
+    return NodalMatrices(offset=1.0, amplitudes=a, rotation=rotation)
+
+
+def velocity_jacobians(w: ca.SX) -> NodalMatrices:
+    """∂(B_j(x) w)/∂x = [[0, S_j w_a]ᵀ ⊗ I₃, [w_u w_v w_w] S_j]: B_j w = w_r + Σ_i
+    (ȳ_j + S_j a)_i w_i + A S_j w_a is affine in a and in A, so it does not depend on x."""
+    _, rotation, a = _split(w)
+    return NodalMatrices(offset=0.0, amplitudes=a, rotation=rotation)
+
+
 def _modal_displacements(z: ca.SX, data: KernelData) -> ca.SX:
-    """[S_0 z_a … S_m z_a], (3, m+1): the modal displacements at the nodes of the amplitudes
-    z_a = z[12:] (eq. 2, 14), frame components."""
-    stacked = np.asarray(data.node_shapes).reshape(-1, data.n_amplitudes)  # row 3j + p: S_j[p]
-    return ca.reshape(ca.mtimes(_sparse(stacked), z[SECTION_SIZE:]), 3, len(data.node_y))
+    """[S_0 z … S_m z], (3, m+1): the modal displacements at the nodes of the amplitudes z
+    (eq. 2, 14), frame components."""
+    return ca.reshape(ca.mtimes(_sparse(_shape_rows(data)), z), 3, len(data.node_y))
 
 
-def _section_weights(x: ca.SX, data: KernelData) -> ca.SX:
-    """ξ(x), (m+1, 4): row j = [1, ȳ_j + S_j a], the weights of r, u, v, w in the node
-    position r_j = r + A (ȳ_j + S_j a) (eq. 1-2), so that B_j = ∂r_j/∂x = [ξ_jᵀ ⊗ I₃, A S_j]
-    (eq. 15-16)."""
-    frame_y = np.zeros((3, len(data.node_y)))
-    frame_y[1] = data.node_y
-    offsets = ca.DM(frame_y) + _modal_displacements(x, data)
-    return ca.vertcat(ca.DM.ones(1, len(data.node_y)), offsets).T
+def _shape_rows(data: KernelData) -> np.ndarray:
+    """The node shapes as rows, (3(m+1), n_a): row 3j + p is S_j[p, :]."""
+    return np.asarray(data.node_shapes).reshape(-1, data.n_amplitudes)
 
 
-def _rate_weights(z: ca.SX, data: KernelData) -> ca.SX:
-    """ζ(z), (m+1, 4): row j = [0, S_j z_a], so that ∂(B_j z)/∂x = [ζ_jᵀ ⊗ I₃, Z S_j] with
-    Z = [z_u z_v z_w] (B_j z = z_r + Σ_i (ȳ_j + S_j a)_i z_i + A S_j z_a is affine in a and A,
-    so this Jacobian does not depend on x)."""
-    return ca.vertcat(ca.DM.zeros(1, len(data.node_y)), _modal_displacements(z, data)).T
+def _frame_weights(data: KernelData) -> np.ndarray:
+    """C, (m+1, 4): row j = [1, ȳ_j] = [1, 0, y_j, 0]."""
+    weights = np.zeros((len(data.node_y), 4))
+    weights[:, 0], weights[:, 2] = 1.0, data.node_y
+    return weights
+
+
+def _weights(X: NodalMatrices, data: KernelData) -> ca.SX:
+    """ξ, (m+1, 4): row j = c [1, ȳ_j] + [0, S_j z] of ``X``."""
+    modal = ca.vertcat(ca.DM.zeros(1, len(data.node_y)), _modal_displacements(X.amplitudes, data))
+    return X.offset * ca.DM(_frame_weights(data)) + modal.T
 
 
 def nodal_velocities(x: ca.SX, z: ca.SX, data: KernelData) -> ca.SX:
     """B(x) z, (3(m+1),): v_j = B_j z = [z_r z_u z_v z_w] ξ_j + A S_j z_a stacked (eq. 15-16);
     with z = ẋ the node velocities, m/s."""
-    _, rotation, _ = _split(x)
+    B = velocity_matrices(x)
     section = ca.reshape(z[:SECTION_SIZE], 3, 4)
-    V = ca.mtimes(section, _section_weights(x, data).T)
-    return ca.vec(V + ca.mtimes(rotation, _modal_displacements(z, data)))
+    V = ca.mtimes(section, _weights(B, data).T)
+    return ca.vec(V + ca.mtimes(B.rotation, _modal_displacements(z[SECTION_SIZE:], data)))
 
 
 def nodal_velocity_rate(xd: ca.SX, data: KernelData) -> ca.SX:
     """Ḃ ẋ, (3(m+1),): Ḃ_j ẋ = 2 [u̇ v̇ ẇ] S_j ȧ (eq. 19), m/s²."""
-    _, rotation_rate, _ = _split(xd)
-    return ca.vec(2.0 * ca.mtimes(rotation_rate, _modal_displacements(xd, data)))
+    _, rotation_rate, ad = _split(xd)
+    return ca.vec(2.0 * ca.mtimes(rotation_rate, _modal_displacements(ad, data)))
 
 
 def _transpose_times(x: ca.SX, g: ca.SX, data: KernelData) -> ca.SX:
     """B(x)ᵀ g, (b,), for g (3(m+1),) stacked per node: Σ_j B_jᵀ g_j = [G ξ (the r, u, v, w
     rows), Σ_j S_jᵀ Aᵀ g_j] with G = [g_0 … g_m] (3, m+1)."""
-    _, rotation, _ = _split(x)
+    B = velocity_matrices(x)
     G = ca.reshape(g, 3, len(data.node_y))
-    stacked = np.asarray(data.node_shapes).reshape(-1, data.n_amplitudes)
-    modal = ca.mtimes(_sparse(stacked).T, ca.vec(ca.mtimes(rotation.T, G)))
-    return ca.vertcat(ca.vec(ca.mtimes(G, _section_weights(x, data))), modal)
+    modal = ca.mtimes(_sparse(_shape_rows(data)).T, ca.vec(ca.mtimes(B.rotation.T, G)))
+    return ca.vertcat(ca.vec(ca.mtimes(G, _weights(B, data))), modal)
 
 
 def _stacked_shapes(data: KernelData) -> np.ndarray:
@@ -502,33 +538,55 @@ def _stacked_shapes(data: KernelData) -> np.ndarray:
     return shapes.transpose(0, 2, 1).reshape(shapes.shape[0], -1)
 
 
-def nodal_product(xi: ca.SX, Xi: ca.SX, eta: ca.SX, Eta: ca.SX, data: KernelData) -> ca.SX:
-    """Σ_jk M_FEM,jk X_jᵀ Y_k, (b, b), of nodal matrices X_j = [ξ_jᵀ ⊗ I₃, Ξ S_j] and
-    Y_k = [η_kᵀ ⊗ I₃, H S_k] (ξ, η (m+1, 4); Ξ, H (3, 3)), as B_j and ∂(B_j z)/∂x are.
+def _weighted_shapes(X: NodalMatrices, data: KernelData) -> ca.SX:
+    """ξᵀ M_FEM Ŝ, (4, 3 n_a), of ``X`` (Ŝ of :func:`_stacked_shapes`): c Cᵀ M_FEM Ŝ plus the
+    part linear in z, Σ_l z_l Σ_j [0, S_j[:, l]] (M_FEM Ŝ)_j, both summed over the nodes on
+    the constants."""
+    weighted = np.asarray(data.fe_mass) @ _stacked_shapes(data)
+    # linear[i + 4c, l] = Σ_j ∂ξ_ji/∂z_l (M_FEM Ŝ)[j, c], ∂ξ_ji/∂z_l = S_j[i − 1, l] (i ≥ 1)
+    shapes = np.asarray(data.node_shapes)
+    linear = np.zeros((4, weighted.shape[1], data.n_amplitudes))
+    linear[1:] = np.einsum("jil,jc->icl", shapes, weighted)
+    linear = linear.transpose(1, 0, 2).reshape(-1, data.n_amplitudes)
+    modal = ca.reshape(ca.mtimes(_sparse(linear), X.amplitudes), 4, weighted.shape[1])
+    return X.offset * _sparse(_frame_weights(data).T @ weighted) + modal
 
-    The sum over the nodes is taken on the constants, once: with Ŝ of :func:`_stacked_shapes`
+
+def nodal_product(X: NodalMatrices, Y: NodalMatrices, data: KernelData) -> ca.SX:
+    """Σ_jk M_FEM,jk X_jᵀ Y_k, (b, b), of the nodal matrices X_j = [ξ_jᵀ ⊗ I₃, Ξ S_j] and
+    Y_k = [η_kᵀ ⊗ I₃, H S_k]: Bᵀ M_FEM B (eq. 18) and Bᵀ M_FEM ∂(B w)/∂x.
+
+    The sums over the nodes are taken on the constants, once: with Ŝ of :func:`_stacked_shapes`
     and W_pq = Σ_jk M_FEM,jk S_j[p, :]ᵀ S_k[q, :] the blocks are
 
-        [r u v w] × [r u v w]:  (ξᵀ M_FEM η) ⊗ I₃
+        [r u v w] × [r u v w]:  (ξᵀ M_FEM η) ⊗ I₃    (η = c_Y C + [0, S_k z_Y], C of
+                                                :func:`_frame_weights`)
         [r u v w]_i × a:        H (ξᵀ M_FEM Ŝ)_i      (row i reshaped to 3 × n_a)
         a × [r u v w]_i:        (ηᵀ M_FEM Ŝ)_iᵀ Ξᵀ
         a × a:                  Σ_pq (Ξᵀ H)_pq W_pq
 
-    which is the product Xᵀ (M_FEM ⊗ I₃) Y (eq. 18) in a fraction of its operations.
+    which is the product Xᵀ (M_FEM ⊗ I₃) Y in a fraction of its operations.
     """
     n_a = data.n_amplitudes
     fe_mass = np.asarray(data.fe_mass)
     shapes = np.asarray(data.node_shapes)
-    weighted = _sparse(fe_mass @ _stacked_shapes(data))
     # W[l + n_a l', p + 3q] = W_pq[l, l'], the column-major vec of each W_pq
     gram = np.einsum("jk,jpl,kqr->rlqp", fe_mass, shapes, shapes).reshape(n_a * n_a, 9)
-    frame = ca.kron(ca.mtimes(xi.T, ca.mtimes(_sparse(fe_mass), eta)), ca.DM.eye(3))
-    left, right = ca.mtimes(xi.T, weighted), ca.mtimes(eta.T, weighted)
-    frame_modal = ca.vertcat(*[ca.mtimes(Eta, ca.reshape(left[i, :], 3, n_a)) for i in range(4)])
-    modal_frame = ca.horzcat(
-        *[ca.mtimes(ca.reshape(right[i, :], 3, n_a).T, Xi.T) for i in range(4)]
+    left, right = _weighted_shapes(X, data), _weighted_shapes(Y, data)
+    # ξᵀ M_FEM η = c_Y ξᵀ M_FEM C + [0, ξᵀ M_FEM [S_k z_Y]ᵀ]: the latter's row i is
+    # (ξᵀ M_FEM Ŝ)_i reshaped to 3 × n_a, times z_Y
+    own = ca.mtimes(_weights(X, data).T, _sparse(fe_mass @ _frame_weights(data)))
+    modal_weights = [ca.mtimes(ca.reshape(left[i, :], 3, n_a), Y.amplitudes).T for i in range(4)]
+    weights = Y.offset * own + ca.horzcat(ca.SX(4, 1), ca.vertcat(*modal_weights))
+    frame = ca.kron(weights, ca.DM.eye(3))
+    frame_modal = ca.vertcat(
+        *[ca.mtimes(Y.rotation, ca.reshape(left[i, :], 3, n_a)) for i in range(4)]
     )
-    modal = ca.reshape(ca.mtimes(_sparse(gram), ca.vec(ca.mtimes(Xi.T, Eta))), n_a, n_a)
+    modal_frame = ca.horzcat(
+        *[ca.mtimes(ca.reshape(right[i, :], 3, n_a).T, X.rotation.T) for i in range(4)]
+    )
+    rotations = ca.vec(ca.mtimes(X.rotation.T, Y.rotation))
+    modal = ca.reshape(ca.mtimes(_sparse(gram), rotations), n_a, n_a)
     return ca.blockcat([[frame, frame_modal], [modal_frame, modal]])
 
 
@@ -569,9 +627,8 @@ def mass_matrix(x: ca.SX, data: KernelData) -> ca.SX:
 
     Built from its upper triangle, so that it is symmetric to the last bit.
     """
-    _, rotation, _ = _split(x)
-    xi = _section_weights(x, data)
-    M = nodal_product(xi, rotation, xi, rotation, data)
+    B = velocity_matrices(x)
+    M = nodal_product(B, B, data)
     if data.rho_J != 0.0:
         h = _spin_rate_gradient(x)
         tau = ca.vertcat(ca.DM.zeros(SECTION_SIZE), ca.DM(data.twist_integral))
@@ -581,11 +638,16 @@ def mass_matrix(x: ca.SX, data: KernelData) -> ca.SX:
     return ca.triu(M) + ca.triu(M, False).T
 
 
-def mass_times(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
-    """M(x) a, (b,), without forming M: Bᵀ (M_FEM (B a)) (eq. 18) plus the rotary-inertia
-    part of :func:`mass_matrix`: the same product in a fraction of the operations."""
-    g = ca.mtimes(_fe_mass(data), nodal_velocities(x, a, data))
-    return _transpose_times(x, g, data) + _rotary_mass_times(x, a, data)
+def inertia_force(x: ca.SX, xd: ca.SX, xdd: ca.SX, data: KernelData) -> ca.SX:
+    """M(x) ẍ − Q_v(x, ẋ), (b,), N: Lagrange's d/dt ∂T/∂ẋ − ∂T/∂x, without forming M.
+
+    Line part Bᵀ M_FEM (B ẍ + Ḃ ẋ) (eq. 18-19), the nodal masses times the nodal
+    accelerations, one product with Bᵀ; rotary part from :func:`mass_matrix` and
+    :func:`quadratic_velocity_force`.
+    """
+    accelerations = nodal_velocities(x, xdd, data) + nodal_velocity_rate(xd, data)
+    line = _transpose_times(x, ca.mtimes(_fe_mass(data), accelerations), data)
+    return line + _rotary_mass_times(x, xdd, data) - _rotary_quadratic_velocity_force(x, xd, data)
 
 
 def _rotary_mass_times(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
@@ -606,12 +668,8 @@ def mass_product_jacobian(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
     Bᵀ M_FEM ∂(B a)/∂x (:func:`nodal_product`, ∂(B a)/∂x independent of x); rotary part by
     automatic differentiation.
     """
-    _, rotation, _ = _split(x)
-    _, rotation_a, _ = _split(a)
     g = ca.mtimes(_fe_mass(data), nodal_velocities(x, a, data))
-    line = nodal_product(
-        _section_weights(x, data), rotation, _rate_weights(a, data), rotation_a, data
-    )
+    line = nodal_product(velocity_matrices(x), velocity_jacobians(a), data)
     return _transpose_jacobian(g, data) + line + ca.jacobian(_rotary_mass_times(x, a, data), x)
 
 
@@ -652,22 +710,14 @@ def _rotary_quadratic_velocity_force(x: ca.SX, xd: ca.SX, data: KernelData) -> c
 def quadratic_velocity_jacobians(x: ca.SX, xd: ca.SX, data: KernelData) -> tuple[ca.SX, ca.SX]:
     """(∂Q_v/∂x, ∂Q_v/∂ẋ), each (b, b).
 
-    Line part: Ḃ ẋ = J(ẋ) ẋ with J(z) = ∂(B z)/∂x independent of x and symmetric as a
-    bilinear form (J(p) q = J(q) p), so ∂(Ḃ ẋ)/∂ẋ = 2 J(ẋ): ∂Q_v/∂x = −∂(Bᵀ g)/∂x at
-    g = M_FEM Ḃ ẋ (:func:`_transpose_jacobian`) and ∂Q_v/∂ẋ = −2 Bᵀ M_FEM J(ẋ)
-    (:func:`nodal_product`, the factor −2 (exact) put on J's weights rather than on the
-    product); rotary part by automatic differentiation.
+    Line part: Ḃ ẋ = J(ẋ) ẋ with J(w) = ∂(B w)/∂x (:func:`velocity_jacobians`), independent
+    of x and symmetric as a bilinear form (J(p) q = J(q) p), so ∂(Ḃ ẋ)/∂ẋ = 2 J(ẋ):
+    ∂Q_v/∂x = −∂(Bᵀ g)/∂x at g = M_FEM Ḃ ẋ (:func:`_transpose_jacobian`) and
+    ∂Q_v/∂ẋ = −2 Bᵀ M_FEM J(ẋ) = Bᵀ M_FEM J(−2ẋ) (:func:`nodal_product`; the factor, exact,
+    on ẋ rather than on the product); rotary part by automatic differentiation.
     """
-    _, rotation, _ = _split(x)
-    _, rotation_rate, _ = _split(xd)
     g = ca.mtimes(_fe_mass(data), nodal_velocity_rate(xd, data))
-    line = nodal_product(
-        _section_weights(x, data),
-        rotation,
-        -2.0 * _rate_weights(xd, data),
-        -2.0 * rotation_rate,
-        data,
-    )
+    line = nodal_product(velocity_matrices(x), velocity_jacobians(-2.0 * xd), data)
     rotary = _rotary_quadratic_velocity_force(x, xd, data)
     return (
         _transpose_jacobian(-g, data) + ca.jacobian(rotary, x),
