@@ -112,7 +112,7 @@ def _floor(scenario) -> dict[str, float]:
     q, qd, qdd, lam, t = state.q, state.qd, state.qdd, state.lam, state.t
     tangent = Tangent()
     tangent.factorise(
-        system, q=q, qd=qd, qdd=qdd, t=t, lam=lam, M=None,
+        system, q=q, qd=qd, qdd=qdd, t=t, lam=lam,
         Phi_q=system.constraint_jacobian(q, t), dt=options.dt, alpha=options.alpha,
     )  # fmt: skip
     k = system.kernels
