@@ -590,16 +590,18 @@ def nodal_product(X: NodalMatrices, Y: NodalMatrices, data: KernelData) -> ca.SX
     return ca.blockcat([[frame, frame_modal], [modal_frame, modal]])
 
 
-def _transpose_jacobian(g: ca.SX, data: KernelData) -> ca.SX:
-    """∂(B(x)ᵀ g)/∂x at a fixed g (3(m+1),), (b, b).
+def _transpose_jacobian(moments: ca.SX, data: KernelData) -> ca.SX:
+    """∂(B(x)ᵀ g)/∂x at a fixed g (3(m+1),), (b, b), from the moments of g,
+    R = Σ_j g_j Ŝ_j (3, 3 n_a; Ŝ of :func:`_stacked_shapes`), R[:, i + 3l] = Σ_j g_j S_j[i, l].
 
     B_jᵀ g_j = [g_j, (ȳ_j + S_j a)_i g_j, S_jᵀ Aᵀ g_j] depends on x through a in its u, v, w
     rows and through A in its amplitude rows, both with R_i = Σ_j g_j S_j[i, :] (3 × n_a):
-    the (u, v, w)_i × a block is R_i and the a × (u, v, w)_i block R_iᵀ.
+    the (u, v, w)_i × a block is R_i and the a × (u, v, w)_i block R_iᵀ. For g = M_FEM V
+    with node vectors V_j = W η_j + H S_j w (W (3, 4), H (3, 3)) the moments are
+    R = W (ηᵀ M_FEM Ŝ) + H ([S_0 w … S_m w] M_FEM Ŝ), both from :func:`_weighted_shapes`.
     """
     n_a = data.n_amplitudes
-    R = ca.mtimes(ca.reshape(g, 3, len(data.node_y)), _sparse(_stacked_shapes(data)))
-    blocks = [R[:, i::3] for i in range(3)]
+    blocks = [moments[:, i::3] for i in range(3)]
     return ca.blockcat(
         [
             [ca.SX(3, SECTION_SIZE + n_a)],
@@ -664,13 +666,17 @@ def _rotary_mass_times(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
 def mass_product_jacobian(x: ca.SX, a: ca.SX, data: KernelData) -> ca.SX:
     """∂(M(x) a)/∂x, (b, b), for a vector a independent of x.
 
-    Line part: ∂(Bᵀ g)/∂x at g = M_FEM B a (:func:`_transpose_jacobian`) plus
-    Bᵀ M_FEM ∂(B a)/∂x (:func:`nodal_product`, ∂(B a)/∂x independent of x); rotary part by
-    automatic differentiation.
+    Line part: ∂(Bᵀ g)/∂x at g = M_FEM B a (:func:`_transpose_jacobian`, with
+    B_j a = [a_r a_u a_v a_w] ξ_j + A S_j a_a) plus Bᵀ M_FEM ∂(B a)/∂x (:func:`nodal_product`,
+    ∂(B a)/∂x independent of x); rotary part by automatic differentiation.
     """
-    g = ca.mtimes(_fe_mass(data), nodal_velocities(x, a, data))
-    line = nodal_product(velocity_matrices(x), velocity_jacobians(a), data)
-    return _transpose_jacobian(g, data) + line + ca.jacobian(_rotary_mass_times(x, a, data), x)
+    B, J = velocity_matrices(x), velocity_jacobians(a)
+    section = ca.reshape(a[:SECTION_SIZE], 3, 4)
+    moments = ca.mtimes(section, _weighted_shapes(B, data))
+    moments += ca.mtimes(B.rotation, _weighted_shapes(J, data)[1:, :])
+    line = nodal_product(B, J, data)
+    rotary = ca.jacobian(_rotary_mass_times(x, a, data), x)
+    return _transpose_jacobian(moments, data) + line + rotary
 
 
 def kinetic_energy(x: ca.SX, xd: ca.SX, data: KernelData) -> ca.SX:
@@ -712,15 +718,18 @@ def quadratic_velocity_jacobians(x: ca.SX, xd: ca.SX, data: KernelData) -> tuple
 
     Line part: Ḃ ẋ = J(ẋ) ẋ with J(w) = ∂(B w)/∂x (:func:`velocity_jacobians`), independent
     of x and symmetric as a bilinear form (J(p) q = J(q) p), so ∂(Ḃ ẋ)/∂ẋ = 2 J(ẋ):
-    ∂Q_v/∂x = −∂(Bᵀ g)/∂x at g = M_FEM Ḃ ẋ (:func:`_transpose_jacobian`) and
-    ∂Q_v/∂ẋ = −2 Bᵀ M_FEM J(ẋ) = Bᵀ M_FEM J(−2ẋ) (:func:`nodal_product`; the factor, exact,
-    on ẋ rather than on the product); rotary part by automatic differentiation.
+    ∂Q_v/∂x = ∂(Bᵀ g)/∂x at g = −M_FEM Ḃ ẋ (:func:`_transpose_jacobian`, with
+    −Ḃ_j ẋ = [u̇ v̇ ẇ] S_j (−2ȧ)) and ∂Q_v/∂ẋ = −2 Bᵀ M_FEM J(ẋ) = Bᵀ M_FEM J(−2ẋ)
+    (:func:`nodal_product`; the factor, exact, on ẋ rather than on the product); rotary part
+    by automatic differentiation.
     """
-    g = ca.mtimes(_fe_mass(data), nodal_velocity_rate(xd, data))
-    line = nodal_product(velocity_matrices(x), velocity_jacobians(-2.0 * xd), data)
+    _, rotation_rate, _ = _split(xd)
+    J = velocity_jacobians(-2.0 * xd)
+    moments = ca.mtimes(rotation_rate, _weighted_shapes(J, data)[1:, :])
+    line = nodal_product(velocity_matrices(x), J, data)
     rotary = _rotary_quadratic_velocity_force(x, xd, data)
     return (
-        _transpose_jacobian(-g, data) + ca.jacobian(rotary, x),
+        _transpose_jacobian(moments, data) + ca.jacobian(rotary, x),
         line + ca.jacobian(rotary, xd),
     )
 
