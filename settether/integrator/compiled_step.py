@@ -140,27 +140,21 @@ def _factorise(pattern, work, jacobian, dt, abar, lapack):
     The terms are summed entry by entry in the order M, ∂Q/∂q̇, ∂Q/∂q | ∂(M q̈)/∂q, H (as
     :class:`~.tangent.TangentPattern`). Returns gbtrf's info."""
     jp, jj, maps, ranges, pen_pos, band_flat, wp, wj, wtake, sizes = pattern
-    d_tan, W, E, P, ab, pivots, scratch = (
-        work[2],
-        work[5],
-        work[6],
-        work[7],
-        work[8],
-        work[9],
-        work[10],
-    )
+    d_tan, W, E, P = work[2], work[5], work[6], work[7]
+    ab, pivots, scratch = work[8], work[9], work[10]
     h = 0.25 * dt * dt
     weights = (1.0, -0.5 * dt, -h, h, h)  # M, dQ_dqd, dQ_dq | dMa_dq, H
     W[:] = 0.0
     E[:] = 0.0
     P[:] = 0.0
-    for term in range(5):
+    for term in range(3):
         c = weights[term]
         for j in range(ranges[term, 0], ranges[term, 1]):
-            if term < 3:
-                W[maps[j]] += c * d_tan[j]
-            else:
-                E[maps[j]] += c * d_tan[j]
+            W[maps[j]] += c * d_tan[j]
+    for term in range(3, 5):
+        c = weights[term]
+        for j in range(ranges[term, 0], ranges[term, 1]):
+            E[maps[j]] += c * d_tan[j]
     # Φ_qᵀ ᾱ Φ_q row by row of Φ_q: entry (a, b) += Φ_ka (ᾱ_k Φ_kb)
     p = 0
     for k in range(jp.size - 1):
