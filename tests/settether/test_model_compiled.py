@@ -11,14 +11,20 @@ import scipy.sparse as sp
 
 from derivation.kernels import constraint_residuals
 from settether import api
-from settether.integrator import ConvergenceError, Tangent, consistent_initial_state, step
+from settether.integrator import (
+    ConvergenceError,
+    Tangent,
+    consistent_initial_state,
+    integrate,
+    step,
+)
 from settether.integrator.compiled_step import CompiledStepper, evaluate
 from settether.integrator.compiled_terms import CompiledTerms
+from settether.model import run as run_module
 from settether.model.config import integrator_options
 from settether.model.layout import SECTION
 from settether.model.run import build_system
 from settether.model.run import run as model_run
-from settether.model.system import TetherSystem
 
 #: round-off agreement, relative to each output's largest entry
 RTOL = 1e-12
@@ -178,8 +184,9 @@ def test_a_run_in_compiled_chunks_equals_the_run_step_by_step(monkeypatch):
     """The bent tether (n = 3) spun up with the drag on, from a deflected start whose first
     steps fail Newton and are halved (the one-step path inside the chunks): the chunked run
     (powers and twist from the compiled call) stores the same states and the same integrals
-    as the run without a compiled step (every step through the Python step and the tracker's
-    per-step path), to round-off."""
+    as the run taking every step through the one-step path and the tracker's per-step
+    observers, to round-off. (Both take the same compiled steps: a failing step's fate is
+    sensitive to round-off, the Python step's sums would decide some halvings otherwise.)"""
     overrides = [
         "deviation.kind=deflection", "ffrf.substructures=3", "drag.enabled=true",
         "drag.force_per_length=1e-3", "solver.t_end=2", "output.every=3",
@@ -187,7 +194,11 @@ def test_a_run_in_compiled_chunks_equals_the_run_step_by_step(monkeypatch):
     ]  # fmt: skip
     scenario = api.load("quick", overrides)
     chunked = model_run(scenario)
-    monkeypatch.setattr(TetherSystem, "compiled_plan", lambda self: None)
+
+    def one_step_at_a_time(*args, chunk_observer, chunk_steps, **kwargs):
+        return integrate(*args, **kwargs)
+
+    monkeypatch.setattr(run_module, "integrate", one_step_at_a_time)
     stepwise = model_run(scenario)
     assert chunked.status == stepwise.status == "completed"
     assert chunked.statistics["halved_steps"] == stepwise.statistics["halved_steps"] > 0
