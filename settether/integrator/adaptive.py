@@ -331,7 +331,7 @@ def _accepted_step(
             if at_floor:
                 raise
             # a stalled projection leaves its multipliers behind: no warm start from them
-            tangent.sigma_v = tangent.sigma_a = None
+            tangent.forget_projections()
             tangent.invalidate()
             wasted["iterations"] += failure.iterations
             wasted["factorisations"] += tangent.factorisations - factorisations

@@ -540,6 +540,11 @@ class CompiledStepper:
         """Ask for a new factorisation at the next step."""
         self._tangent_state[0] = 0
 
+    def forget_projections(self) -> None:
+        """Start the next projections from zero multipliers."""
+        self._work[23][:] = 0.0
+        self._work[24][:] = 0.0
+
     def _settings(self, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(α per constraint, tolerances, limits) of ``options`` as the compiled step takes
         them (kept for the last options object seen)."""

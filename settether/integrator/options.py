@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -46,6 +46,8 @@ class Ali3pOptions:
     #: a failed step is retried as two half steps, recursively, at most this many levels deep
     #: (0: no halving)
     max_halvings: int = 0
+    #: the options of the last :meth:`at_step` (its Δt and them), kept for its next call
+    _at_step: tuple | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         alpha = np.array(self.alpha, dtype=float)
@@ -76,14 +78,18 @@ class Ali3pOptions:
         ``acceleration_tol`` scale like 1/Δt², 1/Δt and 1/Δt² (an error-controlled run,
         :mod:`~.adaptive`: its tangents are as well conditioned and its multiplier and
         projection iterations contract as fast at every step size as at ``self.dt``)."""
+        if self._at_step is not None and self._at_step[0] == dt:
+            return self._at_step[1]  # the last step size asked for, kept (steps repeat it)
         ratio = self.dt / dt
-        return replace(
+        sized = replace(
             self,
             dt=dt,
             alpha=self.alpha * ratio * ratio,
             velocity_tol=self.velocity_tol * ratio,
             acceleration_tol=self.acceleration_tol * ratio * ratio,
         )
+        object.__setattr__(self, "_at_step", (dt, sized))
+        return sized
 
     @property
     def scaled_penalty(self) -> float | np.ndarray:

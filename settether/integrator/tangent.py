@@ -227,6 +227,12 @@ class Tangent:
             return True
         return False
 
+    def forget_projections(self) -> None:
+        """Start the next projections from zero multipliers (not from the last ones)."""
+        self.sigma_v = self.sigma_a = None
+        if self._compiled is not None and self._compiled[1] is not None:
+            self._compiled[1].forget_projections()
+
     def invalidate(self) -> None:
         """Ask for a new factorisation at the next use."""
         self.solve = None
