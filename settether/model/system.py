@@ -280,8 +280,8 @@ class TetherSystem:
         p0, pn = q[..., lay.section(0)], q[..., lay.tip]
         u0, w0, un, wn = p0[..., 3:6], p0[..., 9:12], pn[..., 3:6], pn[..., 9:12]
 
-        def dot(a, b):
-            return np.sum(a * b, axis=-1)
+        def dot(a, b):  # row by row (a @ b for one state: 1 µs, a sum over an axis: 5 µs)
+            return a @ b if a.ndim == 1 else np.einsum("...i,...i->...", a, b)
 
         twist = np.arctan2(0.5 * (dot(u0, wn) - dot(w0, un)), 0.5 * (dot(u0, un) + dot(w0, wn)))
         return float(twist) if np.ndim(twist) == 0 else twist
