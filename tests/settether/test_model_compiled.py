@@ -4,6 +4,8 @@ symbolic sparsity of the constraints, and its steps are the Python step's, decis
 decision, to round-off.
 """
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -168,9 +170,7 @@ def test_compiled_steps_equal_the_python_steps(case):
 def test_a_failing_compiled_step_fails_as_the_python_step(case):
     scenario, system, q0, options = case
     initial = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
-    strict = options.__class__(
-        **{**{k: getattr(options, k) for k in options.__dataclass_fields__}, "max_iterations": 1}
-    )
+    strict = dataclasses.replace(options, max_iterations=1)
     failures = []
     for target in (system, FusedOnly(system)):
         with pytest.raises(ConvergenceError) as failure:
