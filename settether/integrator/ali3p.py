@@ -194,15 +194,7 @@ def step(
     terms = tangent.terms_of(system)
 
     def failure(reason: str) -> ConvergenceError:
-        return ConvergenceError(
-            t=state.t,
-            t_failed=state.t,
-            dt=dt,
-            reason=reason,
-            iterations=iterations,
-            position_change=dq_norm,
-            constraint_residual=phi_norm,
-        )
+        return _failure(state, dt, (reason, iterations, dq_norm, phi_norm))
 
     try:
         while True:
@@ -281,7 +273,8 @@ def step(
 
 
 def _failure(state: StepState, dt: float, failed: tuple) -> ConvergenceError:
-    """The :class:`ConvergenceError` of a compiled step that failed (its failure tuple)."""
+    """The :class:`ConvergenceError` of the step of size dt from ``state`` that failed:
+    ``failed`` = (reason, iterations, last max|Δq|, max|Φ|)."""
     reason, iterations, dq_norm, phi_norm = failed
     return ConvergenceError(
         t=state.t,

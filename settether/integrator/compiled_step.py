@@ -207,6 +207,34 @@ def _project(pattern, work, lapack, jacobian, f, v, b, abar, tol, max_iterations
     return max_iterations, residual, False, 0
 
 
+@njit(cache=True)
+def _project_onto(
+    terms, b, v, sigma, tol, stalled, slot, pattern, work, lapack, jacobian, abar,
+    max_iterations, report,
+):  # fmt: skip
+    """v (in place) onto Φ_q v + b = 0 in the metric W, b from ``terms`` on the source
+    (:func:`_project`); its residual in report[slot], its solves added to report[3]. On a
+    failure report[0] and report[8] say why (``stalled``: its status) and False returns."""
+    code = evaluate(terms, work[0], b)
+    if code != 0:
+        report[0], report[8] = 8, code
+        return False
+    f = np.empty(v.size)
+    _weight_product(pattern[6], pattern[7], pattern[8], work[5], v, f)
+    iterations, residual, ok, info = _project(
+        pattern, work, lapack, jacobian, f, v, b, abar, tol, max_iterations, sigma
+    )
+    report[slot] = residual
+    report[3] += iterations
+    if info != 0:
+        report[0], report[8] = 7, info
+        return False
+    if not ok:
+        report[0], report[8] = stalled, residual
+        return False
+    return True
+
+
 # ---- the step ------------------------------------------------------------------------------
 @njit(cache=True)
 def compiled_step(
@@ -361,38 +389,21 @@ def compiled_step(
         tangent_state[3] = tangent_state[2]
         tangent_state[2] = min(2 * tangent_state[2], MAX_BACKOFF)
     abar = h * alpha
-    # velocities onto Φ_q q̇ + Φ_t = 0, accelerations onto Φ_q q̈ + γ = 0, in the metric W
-    code = evaluate(time_terms, s, d_time)
-    if code != 0:
-        report[0], report[8] = 8, code
-        report[2] = tangent_state[1] - factorisations
-        return
-    _weight_product(pattern[6], pattern[7], pattern[8], work[5], qd, y)
-    n_velocity, velocity_residual, ok, info = _project(
-        pattern, work, lapack, jacobian, y.copy(), qd, d_time, abar, tolerances[2], limits[1],
-        sigma_v,
-    )  # fmt: skip
-    report[5] = velocity_residual
-    if info != 0 or not ok:
-        report[0], report[8] = (7, info) if info != 0 else (4, velocity_residual)
+    report[3] = 0
+    # velocities onto Φ_q q̇ + Φ_t = 0, then accelerations onto Φ_q q̈ + γ = 0, in the metric W
+    if not _project_onto(
+        time_terms, d_time, qd, sigma_v, tolerances[2], 4, 5,
+        pattern, work, lapack, jacobian, abar, limits[1], report,
+    ):  # fmt: skip
         report[2] = tangent_state[1] - factorisations
         return
     _load(s, n_q, n_c, q, qd, qdd, lam)
-    code = evaluate(acceleration_terms, s, d_acc)
-    if code != 0:
-        report[0], report[8] = 8, code
-        report[2] = tangent_state[1] - factorisations
-        return
-    _weight_product(pattern[6], pattern[7], pattern[8], work[5], qdd, y)
-    n_acceleration, acceleration_residual, ok, info = _project(
-        pattern, work, lapack, jacobian, y.copy(), qdd, d_acc, abar, tolerances[3], limits[1],
-        sigma_a,
+    ok = _project_onto(
+        acceleration_terms, d_acc, qdd, sigma_a, tolerances[3], 5, 6,
+        pattern, work, lapack, jacobian, abar, limits[1], report,
     )  # fmt: skip
-    report[6] = acceleration_residual
     report[2] = tangent_state[1] - factorisations
-    report[3] = n_velocity + n_acceleration
-    if info != 0 or not ok:
-        report[0], report[8] = (7, info) if info != 0 else (5, acceleration_residual)
+    if not ok:
         return
     report[0] = 0
 

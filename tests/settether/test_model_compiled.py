@@ -27,9 +27,7 @@ from settether.model.config import integrator_options
 from settether.model.layout import SECTION
 from settether.model.run import build_system
 from settether.model.run import run as model_run
-
-#: round-off agreement, relative to each output's largest entry
-RTOL = 1e-12
+from tests.support.agreement import close
 
 
 @pytest.fixture(scope="module")
@@ -50,11 +48,6 @@ def case():
     system, q0 = build_system(scenario)
     options = integrator_options(scenario, system, q0)
     return scenario, system, q0, options
-
-
-def close(got, want):
-    scale = max(np.abs(want).max(), np.finfo(float).tiny)
-    assert np.abs(got - want).max() <= RTOL * scale, np.abs(got - want).max() / scale
 
 
 def source_of(plan, q, qd, qdd, lam, t):

@@ -12,9 +12,7 @@ from settether import api
 from settether.integrator import FusedTerms, Tangent, consistent_initial_state, step
 from settether.model.config import integrator_options
 from settether.model.run import build_system
-
-#: round-off agreement, relative to each output's largest entry
-RTOL = 1e-12
+from tests.support.agreement import RTOL, close
 
 
 @pytest.fixture(scope="module")
@@ -37,11 +35,6 @@ def system_and_state():
     qd, qdd = rng.standard_normal(q0.size), rng.standard_normal(q0.size)
     lam = rng.standard_normal(system.n_constraints)
     return system, options, q0, (q, qd, qdd, 3.0, lam)
-
-
-def close(got, want):
-    scale = max(np.abs(want).max(), np.finfo(float).tiny)
-    assert np.abs(got - want).max() <= RTOL * scale, np.abs(got - want).max() / scale
 
 
 def test_fused_terms_equal_the_protocol_callbacks(system_and_state):
