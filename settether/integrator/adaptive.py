@@ -67,13 +67,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from settether.integrator.ali3p import Observer, step
+from settether.integrator.ali3p import Observer, step_with_powers
 from settether.integrator.linalg import max_abs
 from settether.integrator.options import Ali3pOptions
 from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
     RunStatistics,
+    StepChunk,
     StepReport,
     StepState,
 )
@@ -205,6 +206,7 @@ def integrate_adaptive(
     observer: Observer | None = None,
     accepted: Callable[[StepState], None] | None = None,
     record_stops: bool = True,
+    chunk_observer: Callable[[int, StepChunk, int], None] | None = None,
 ) -> IntegrationResult:
     """Advance from ``initial`` to exactly ``t_end`` with error-controlled steps.
 
@@ -232,6 +234,11 @@ def integrate_adaptive(
         called as ``accepted(state)`` with every accepted state, before the observer.
     record_stops
         keep the states at the stops in the histories (else only the initial and the last).
+    chunk_observer
+        when given and the system has a compiled step, called as ``chunk_observer(k, chunk,
+        0)`` after every accepted step k with its one-step :class:`~.results.StepChunk` (its
+        state and the powers of its energy balance, from the step's compiled call) *in place
+        of* ``accepted`` and ``observer`` (:func:`~.ali3p.integrate`'s chunks).
 
     Returns
     -------
@@ -261,8 +268,12 @@ def integrate_adaptive(
                     system, state, jerk, stop, proposal, options, control, tangent
                 )
                 completed += 1
+                chunk = row.pop("chunk")
                 for name, value in row.items():
                     columns[name].append(value)
+                if chunk_observer is not None and chunk is not None:
+                    chunk_observer(completed, chunk, 0)
+                    continue
                 if accepted is not None:
                     accepted(state)
                 if observer is not None:
@@ -323,7 +334,7 @@ def _accepted_step(
         at_floor = proposal <= control.dt_min
         factorisations = tangent.factorisations
         try:
-            end, report = step(
+            end, report, chunk = step_with_powers(
                 system, state, dt, options.at_step(dt), tangent,
                 predictor=_predictor(state, dt, jerk),
             )  # fmt: skip
@@ -371,7 +382,7 @@ def _accepted_step(
     )
     if factor >= control.hold and factor * dt > proposal:
         proposal = min(control.dt_max, factor * dt)
-    row = {"report": total, "dt": dt, "error": error, **rejected}
+    row = {"report": total, "dt": dt, "error": error, **rejected, "chunk": chunk}
     return end, (end.qdd - state.qdd) / dt, proposal, lands, row
 
 

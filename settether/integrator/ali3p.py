@@ -312,6 +312,40 @@ def _compiled_step(
     )
 
 
+def step_with_powers(
+    system: ConstrainedSystem,
+    state: StepState,
+    dt: float,
+    options: Ali3pOptions,
+    tangent: Tangent,
+    *,
+    predictor: np.ndarray | None = None,
+) -> tuple[StepState, StepReport, StepChunk | None]:
+    """:func:`step`, and for a system with a compiled step its one-step
+    :class:`~.results.StepChunk` (the powers of its energy balance; None otherwise), taken in
+    the same compiled call. Raises :class:`ConvergenceError` as :func:`step`."""
+    compiled = tangent.compiled_of(system)
+    if compiled is None:
+        return (*step(system, state, dt, options, tangent, predictor=predictor), None)
+    chunk, failed = compiled.steps(state, np.array([dt]), options, predictor)
+    tangent.factorisations = compiled.factorisations
+    if failed is not None:
+        raise _failure(state, dt, failed[:4])
+    return (
+        chunk.state(0),
+        StepReport(
+            iterations=int(chunk.iterations[0]),
+            factorisations=int(chunk.factorisations[0]),
+            projection_iterations=int(chunk.projection_iterations[0]),
+            halvings=0,
+            constraint_residual=float(chunk.constraint_residual[0]),
+            velocity_residual=float(chunk.velocity_residual[0]),
+            acceleration_residual=float(chunk.acceleration_residual[0]),
+        ),
+        chunk,
+    )
+
+
 def _advance(
     system: ConstrainedSystem,
     state: StepState,

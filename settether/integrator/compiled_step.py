@@ -424,11 +424,12 @@ def _power(evaluation, s, d, v, sign):
 def compiled_steps(
     evaluations, power_terms, pattern, work, tangent_state, tangent_dt, lapack,
     q0, qd0, qdd0, lam0, step_data, dts, alpha, tolerances, limits,
-    Q, QD, QDD, LAM, reports, powers,
+    Q, QD, QDD, LAM, reports, powers, predictor,
 ):  # fmt: skip
     """Steps k = 0 … K − 1 of sizes ``dts`` (K,) from (q0, q̇0, q̈0, λ0), one
-    :func:`compiled_step` each, their states written into the rows of Q, QD, QDD, LAM, their
-    reports into ``reports`` (K, 9); stops at the first step that fails. ``powers`` (K, 3) ←
+    :func:`compiled_step` each (the first from ``predictor`` as there), their states written
+    into the rows of Q, QD, QDD, LAM, their reports into ``reports`` (K, 9); stops at the
+    first step that fails. ``powers`` (K, 3) ←
     per step the drive's λ*ᵀΦ_t and the external forces' q̇ᵀQ_ext at its end, and the damping's
     −q̇ᵀQ_d(q̇) at its mid-step velocity q̇_{n+½} = (q̇_n + q̇_{n+1})/2 (the trapezoidal
     rule's dissipation). Returns the number of steps completed."""
@@ -445,7 +446,7 @@ def compiled_steps(
         compiled_step(
             evaluations, pattern, work, tangent_state, tangent_dt, lapack,
             q_n, qd_n, qdd_n, lam_n, step_data[k], dts[k], alpha, tolerances, limits,
-            Q[k], QD[k], QDD[k], LAM[k], reports[k], middle[:0],
+            Q[k], QD[k], QDD[k], LAM[k], reports[k], predictor if k == 0 else middle[:0],
         )  # fmt: skip
         if reports[k, 0] != 0:
             return k
@@ -465,6 +466,12 @@ def compiled_steps(
 # ---- the Python side -------------------------------------------------------------------------
 #: the ``predictor`` argument of :func:`compiled_step` that asks for the Taylor predictor
 _NO_PREDICTOR = np.zeros(0)
+
+
+def _predictor_argument(predictor: np.ndarray | None) -> np.ndarray:
+    return _NO_PREDICTOR if predictor is None else np.ascontiguousarray(predictor, dtype=float)
+
+
 #: the tangent's terms in the order they are summed, and their weights' meaning (f_q above)
 TERM_ORDER = ("M", "dQ_dqd", "dQ_dq", "dMa_dq", "H")
 
@@ -585,8 +592,7 @@ class CompiledStepper:
             self._evaluations, self._pattern, self._work, self._tangent_state,
             self._tangent_dt, self._lapack, state.q, state.qd, state.qdd, state.lam,
             self.plan.step_data(state.t + dt), dt, alpha, tolerances, limits,
-            q, qd, qdd, lam, report,
-            _NO_PREDICTOR if predictor is None else np.ascontiguousarray(predictor, dtype=float),
+            q, qd, qdd, lam, report, _predictor_argument(predictor),
         )  # fmt: skip
         status = int(report[0])
         if status:
@@ -594,10 +600,13 @@ class CompiledStepper:
             return None, (reason, int(report[1]), float(report[7]), float(report[4]))
         return (q, qd, qdd, lam), report.copy()
 
-    def steps(self, state, dts: np.ndarray, options) -> tuple[StepChunk, tuple | None]:
-        """Steps of sizes ``dts`` from ``state`` in one compiled call (:func:`compiled_steps`):
-        the :class:`~.results.StepChunk` of those completed, and the failure of the first that
-        failed (as :meth:`step`'s, and the factorisations it made), or None."""
+    def steps(
+        self, state, dts: np.ndarray, options, predictor: np.ndarray | None = None
+    ) -> tuple[StepChunk, tuple | None]:
+        """Steps of sizes ``dts`` from ``state`` in one compiled call (:func:`compiled_steps`;
+        the first from ``predictor`` when given): the :class:`~.results.StepChunk` of those
+        completed, and the failure of the first that failed (as :meth:`step`'s, and the
+        factorisations it made), or None."""
         alpha, tolerances, limits = self._settings(options)
         count, n_q, n_c = dts.size, state.q.size, state.lam.size
         Q, QD, QDD = np.empty((count, n_q)), np.empty((count, n_q)), np.empty((count, n_q))
@@ -611,7 +620,7 @@ class CompiledStepper:
             self._evaluations, self._power_terms, self._pattern, self._work,
             self._tangent_state, self._tangent_dt, self._lapack, state.q, state.qd, state.qdd,
             state.lam, data, np.ascontiguousarray(dts, dtype=float), alpha, tolerances,
-            limits, Q, QD, QDD, LAM, reports, powers,
+            limits, Q, QD, QDD, LAM, reports, powers, _predictor_argument(predictor),
         )  # fmt: skip
         chunk = StepChunk(
             t=t[:done], q=Q[:done], qd=QD[:done], qdd=QDD[:done], lam=LAM[:done],
