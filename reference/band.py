@@ -1,6 +1,6 @@
 """A fixed sparsity pattern held in LAPACK band storage under a bandwidth-reducing ordering,
-factorised by band LU with partial pivoting (LAPACK dgbtrf/dgbtrs, Anderson et al., LAPACK
-Users' Guide, 3rd ed., SIAM 1999, §5.3.2).
+factorised by band LU with partial pivoting (LAPACK dgbtrf, Anderson et al., LAPACK Users'
+Guide, 3rd ed., SIAM 1999, §5.3.2; the substitutions are compiled in :mod:`reference.kernels`).
 
 The ANCF chain couples only neighbouring nodes, so once the unknowns are ordered node by node
 its Newton matrix is banded: the factorisation costs O(n k²) for half-bandwidth k instead of a
@@ -17,20 +17,16 @@ __all__ = ["BandPattern", "BandLU"]
 
 
 class BandLU:
-    """The band LU factors of a permuted matrix; :meth:`solve` works in the original order."""
+    """The band LU factors of a permuted matrix (LAPACK storage), solved by
+    :func:`reference.kernels.turned_band_solve` in the original order."""
 
-    def __init__(self, lu: np.ndarray, pivots: np.ndarray, pattern: BandPattern) -> None:
-        self._lu, self._pivots, self._pattern = lu, pivots, pattern
-
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """x with A x = rhs (A the matrix that was factorised)."""
-        p = self._pattern
-        y, info = lapack.dgbtrs(self._lu, p.kl, p.ku, rhs[p.order], self._pivots)
-        if info != 0:
-            raise ValueError(f"dgbtrs: illegal argument {-info}")
-        x = np.empty_like(y)
-        x[p.order] = y
-        return x
+    def __init__(self, factors: np.ndarray, pivots: np.ndarray, pattern: BandPattern) -> None:
+        #: L and U in band storage (rows × n, Fortran order) as dgbtrf leaves them
+        self.factors = factors
+        #: the row interchanges, 0-based
+        self.pivots = pivots
+        #: the pattern that was factorised (bandwidths and the permutation)
+        self.pattern = pattern
 
 
 class BandPattern:

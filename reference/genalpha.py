@@ -1,6 +1,6 @@
 """Generalized-α for constrained mechanical systems (Chung & Hulbert, J. Appl. Mech. 60,
 1993; index-3 form of Arnold & Brüls, Multibody Syst. Dyn. 18, 2007), Newton on a band
-tangent kept across steps.
+tangent kept across steps while it contracts.
 
 The system M q̈ + Φ_qᵀ λ = Q(q, q̇, t), Φ(q, t) = 0 (M constant) is advanced with the
 pseudo-acceleration a:
@@ -16,11 +16,11 @@ matrix [[β'M + γ'C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]] with K_t = −�
 Modified Newton (Deuflhard, Newton Methods for Nonlinear Problems, Springer 2004, §2.1.4;
 Hairer & Wanner, Solving ODEs II, §IV.8): the factorised matrix of an earlier iterate, often
 of an earlier step, is reused while the iteration contracts, θ_k = ‖Δq_k‖/‖Δq_{k−1}‖ ≤
-``Parameters.contraction``; otherwise it is refactorised at the current iterate. The
-converged q_{n+1} solves the same equations as with a fresh matrix in every iteration: the
-matrix only changes the path, the stopping test bounds what is left of the error
-(θ/(1 − θ)‖Δq‖ for a contracting iteration). The integrator knows no beam: any object with
-the methods of :class:`System` will do.
+``Parameters.contraction``; a matrix of an earlier step that does not is dropped and the
+step restarted from the predictor (:func:`step`). The converged q_{n+1} solves the same
+equations as with a fresh matrix in every iteration: the matrix only changes the path, the
+stopping test bounds what is left of the error (θ/(1 − θ)‖Δq‖ for a contracting iteration).
+The integrator knows no beam: any object with the methods of :class:`System` will do.
 """
 
 from __future__ import annotations
@@ -190,6 +190,11 @@ class NewtonMatrix:
         self.factorisations += 1
 
 
+class _RejectedError(Exception):
+    """The kept matrix contracted too slowly: the step restarts from the predictor; args[0]
+    is the iterations spent."""
+
+
 def _converged(norm: float, theta: float, tolerance: float) -> bool:
     """Whether the correction ‖Δq_k‖ = norm and the remaining error θ/(1 − θ)‖Δq_k‖
     estimated from the contraction θ are both within the tolerance."""
@@ -201,29 +206,65 @@ def step(
 ) -> tuple[State, int]:
     """One step of size h; returns the new state and the Newton iterations used.
 
-    ``newton`` carries the factorised Newton matrix from step to step (a fresh one is
-    factorised at the predictor when it is None or was built for another h). Newton stops
-    when the correction ‖Δq‖ and the estimated remaining error θ/(1 − θ)‖Δq‖ are both
-    within ``p.tolerance · p.position_scale`` (θ = 0 with a matrix factorised at this iterate,
-    as in full Newton; an old matrix's θ is measured, so it needs two corrections); an old
-    matrix whose correction shrank by less than ``p.contraction`` is refactorised at the
-    iterate, so that the estimate θ/(1 − θ) of an accepted step rests on a small θ.
+    ``newton`` carries the factorised Newton matrix from step to step. Newton stops when the
+    correction ‖Δq‖ and the estimated remaining error θ/(1 − θ)‖Δq‖ are both within
+    ``p.tolerance · p.position_scale`` (θ = 0 with a matrix factorised at this iterate, as in
+    full Newton; an old matrix's θ is measured, so it needs two corrections).
+
+    A matrix kept from an earlier step (built for this h) is tried first, from the predictor.
+    It is rejected, and the step restarted from the predictor with a matrix factorised there,
+    as soon as a correction short of the stopping test shrinks by less than ``p.contraction``
+    (or is not finite, or the iterations run out). An accepted iteration thus contracted by
+    θ_k ≤ ``p.contraction`` until it stopped: θ_k = ‖(I − A₀⁻¹ Ā_k) Δq_{k−1}‖/‖Δq_{k−1}‖
+    with Ā_k the mean Jacobian along the previous correction, so the kept matrix A₀ stood
+    for the Jacobian along the whole path from the predictor, the path of Newton from the
+    predictor. Refactorising at the iterate reached instead, after a poor first correction,
+    let large undamped steps (Δt = 0.2 s, ρ∞ = 1) converge to another root of the step's
+    equations, the energy balance 2.3 J off (tests/reference/test_ancf_newton.py). The
+    restarted iteration is full Newton's first step, then the same matrix while each
+    correction shrinks by ``p.contraction`` or more, refactorised at the iterate otherwise.
 
     Raises
     ------
     NewtonError if Newton does not converge in ``p.max_iterations`` or produces NaN.
     """
     newton = newton or NewtonMatrix()
+    am, af = p.alpha_m, p.alpha_f
+    bp = (1.0 - am) / (h * h * p.beta * (1.0 - af))
+    gp = p.gamma / (h * p.beta)
+    predicted = predict(s, s.t + h)
+    spent = 0
+    if newton.factor is not None and newton.coefficients == (bp, gp):
+        try:
+            return _iterate(system, s, h, p, newton, predicted, kept=True)
+        except _RejectedError as rejected:
+            spent = rejected.args[0]
+    new, its = _iterate(system, s, h, p, newton, predicted, kept=False)
+    return new, spent + its
+
+
+def _iterate(
+    system: System,
+    s: State,
+    h: float,
+    p: Parameters,
+    newton: NewtonMatrix,
+    predicted: tuple[np.ndarray, np.ndarray],
+    *,
+    kept: bool,
+) -> tuple[State, int]:
+    """Newton from the predicted (a, λ) with the kept matrix (``kept``: raises _RejectedError) or
+    with one factorised at the predictor, as :func:`step` describes."""
     am, af, gamma, beta = p.alpha_m, p.alpha_f, p.gamma, p.beta
     t = s.t + h
-    base = s.q + h * s.qd + h * h * (0.5 - beta) * s.a
     bp = (1.0 - am) / (h * h * beta * (1.0 - af))
     gp = gamma / (h * beta)
-    a_predicted, lam = predict(s, t)
-    q = base + h * h * beta * a_predicted
+    base = s.q + h * s.qd + h * h * (0.5 - beta) * s.a
+    q = base + h * h * beta * predicted[0]
+    lam = predicted[1]
     n = system.n_q
     tol = p.tolerance * p.position_scale
-    fresh = newton.coefficients != (bp, gp)
+    fresh = not kept
     previous = math.inf
     # a, q̇, q̈ of the iterate q: a = (q − base)/(h²β), q̇ = qd_0 + hγ a, q̈ = qdd_0 + c a
     qd_0 = s.qd + h * (1.0 - gamma) * s.a
@@ -241,13 +282,18 @@ def step(
         # the contraction θ: 0 for a matrix factorised at this iterate (Newton's quadratic
         # convergence), measured from the second correction on, unknown (∞) before
         theta = 0.0 if fresh else norm / previous if previous < math.inf else math.inf
-        if previous < math.inf and theta > p.contraction:
-            # the old matrix contracts too slowly here: refactorise at this iterate
+        finite = math.isfinite(float(dx @ dx))
+        slow = previous < math.inf and theta > p.contraction
+        if kept and (not finite or (slow and not _converged(norm, theta, tol))):
+            raise _RejectedError(it)
+        if slow and not kept:
+            # the matrix contracts too slowly here: refactorise at this iterate
             newton.refresh(system, q, qd, lam, t, bp, gp)
             dx = newton.factor.solve(-r, q)
             norm = float(np.max(np.abs(dx[:n])))
             theta = norm / previous
-        if not math.isfinite(float(dx @ dx)):
+            finite = math.isfinite(float(dx @ dx))
+        if not finite:
             raise NewtonError(t, f"Newton produced non-finite values at t = {t:.6g} s")
         fresh = False
         q = q + dx[:n]
@@ -259,6 +305,8 @@ def step(
             past = ((s.t, s.a, s.lam), *s.past[:1])
             return State(t=t, q=q, qd=qd, qdd=qdd, a=a, lam=lam, past=past), it
         previous = norm
+    if kept:
+        raise _RejectedError(p.max_iterations)
     raise NewtonError(
         t, f"Newton did not converge in {p.max_iterations} iterations at t = {t:.6g} s"
     )

@@ -80,3 +80,61 @@ def newton_residual(
             out[ib[k, j]] += w * q[ia[k, j]]
             dot += q[ia[k, j]] * q[ib[k, j]]
         out[n_q + nd + k] = f[k] * dot - c0[k]
+
+
+@njit(cache=True, error_model="numpy")
+def _band_substitute(lu, pivots, kl, ku, b):
+    """Overwrite b with the solution of A x = b, A = P L U factorised by LAPACK dgbtrf into
+    the band storage ``lu`` (0-based ``pivots``): the row interchanges and L's multipliers
+    column by column, then U (upper bandwidth kl + ku) backwards, as dgbtrs and dtbsv do
+    (the inner loops over contiguous slices, which LLVM vectorises)."""
+    n = b.size
+    kd = kl + ku
+    for j in range(n - 1):
+        l = pivots[j]
+        if l != j:
+            b[l], b[j] = b[j], b[l]
+        bj = b[j]
+        m = min(kl, n - 1 - j)
+        below, column = b[j + 1 : j + 1 + m], lu[kd + 1 : kd + 1 + m, j]
+        for i in range(m):
+            below[i] -= bj * column[i]
+    for j in range(n - 1, -1, -1):
+        bj = b[j] / lu[kd, j]
+        b[j] = bj
+        top = max(0, j - kd)
+        above, column = b[top:j], lu[kd + top - j : kd, j]
+        for i in range(j - top):
+            above[i] -= bj * column[i]
+
+
+@njit(cache=True)
+def turned_band_solve(lu, pivots, kl, ku, order, fit, slopes, basis, vectors, q, rhs, out):
+    """Write into ``out`` the x with T A Tᵀ x = rhs, A factorised as in
+    :func:`_band_substitute` with its unknowns permuted (position k holds unknown
+    ``order[k]``), T turning the first ``vectors`` entries (3-vectors) by the rotation
+    R(ψ) = cos ψ I + sin ψ [a]× + (1 − cos ψ) a aᵀ (``basis`` = I, [a]×, a aᵀ) with
+    tan ψ = fit[1]·q[slopes] / fit[0]·q[slopes] (see :class:`reference.tether.CorotatedLU`)."""
+    dot = 0.0
+    cross = 0.0
+    for k in range(slopes.size):
+        dot += fit[0, k] * q[slopes[k]]
+        cross += fit[1, k] * q[slopes[k]]
+    psi = np.arctan2(cross, dot)
+    c, s = np.cos(psi), np.sin(psi)
+    R = c * basis[0] + s * basis[1] + (1.0 - c) * basis[2]
+    n = rhs.size
+    turned = rhs.copy()
+    for v in range(0, vectors, 3):
+        for j in range(3):
+            turned[v + j] = rhs[v] * R[0, j] + rhs[v + 1] * R[1, j] + rhs[v + 2] * R[2, j]
+    b = np.empty(n)
+    for k in range(n):
+        b[k] = turned[order[k]]
+    _band_substitute(lu, pivots, kl, ku, b)
+    for k in range(n):
+        out[order[k]] = b[k]
+    for v in range(0, vectors, 3):
+        x0, x1, x2 = out[v], out[v + 1], out[v + 2]
+        for j in range(3):
+            out[v + j] = R[j, 0] * x0 + R[j, 1] * x1 + R[j, 2] * x2

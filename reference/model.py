@@ -210,6 +210,9 @@ def run(
     }
     status, message = "completed", ""
     stored = [math.nan]
+    # kept across steps while it contracts: reference.genalpha.step restarts a step from the
+    # predictor with a fresh matrix where it does not
+    newton = NewtonMatrix()
 
     def store(s: Any) -> None:
         stored[0] = s.t
@@ -229,17 +232,11 @@ def run(
     snap(state)
     try:
         for k in range(1, n_steps + 1):
-            # a Newton matrix kept within the step (and its halves), factorised afresh at each
-            # step's predictor: kept across steps, at Δt = 0.2 s with ρ∞ = 1 the iteration
-            # converged to another root of the step's equations (the energy balance off by
-            # 2.3 J instead of 1e-4 J: tests/reference/test_ancf_newton.py)
-            newton = NewtonMatrix()
             states, its, halvings = advance(
                 beam, state, h, params, max_halvings=solver.max_halvings, newton=newton
             )
             stats["newton_iterations"] += its
             stats["halvings"] += halvings
-            stats["factorisations"] += newton.factorisations
             for new in states:
                 _book(beam, state, new, ledger)
                 state = new
@@ -257,6 +254,7 @@ def run(
             store(state)
     finally:
         recorder.close()
+    stats["factorisations"] = newton.factorisations
     return recorder.result(
         scenario=scenario,
         model="ancf",

@@ -87,13 +87,14 @@ class Drive:
         # R(θ) = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ (Rodrigues): its basis, and that of
         # the driven columns R X, R Z
         basis = np.array([np.eye(3), cross, np.outer(a, a)])
-        object.__setattr__(self, "_basis", basis)
+        #: the rotations' basis (I, [a]×, a aᵀ), (3, 3, 3)
+        object.__setattr__(self, "basis", basis)
         object.__setattr__(self, "_columns", np.concatenate([basis[:, :, 0], basis[:, :, 2]], 1))
 
     def turn(self, angle: float) -> np.ndarray:
         """The rotation by ``angle`` (rad) about the axis."""
         c, s = math.cos(angle), math.sin(angle)
-        eye, cross, aa = self._basis
+        eye, cross, aa = self.basis
         return c * eye + s * cross + (1.0 - c) * aa
 
     def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -162,13 +163,13 @@ class CorotatedLU:
         self._fit = np.array([normal.ravel(), np.cross(a, normal).ravel()])
 
     def solve(self, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """x with T A(q_f) Tᵀ x = rhs, T turning by the fitted ψ(q)."""
-        dot, cross = self._fit @ q[self._slopes]
-        R, m = self._drive.turn(math.atan2(cross, dot)), self._vectors
-        turned = rhs.copy()
-        turned[:m] = (rhs[:m].reshape(-1, 3) @ R).ravel()
-        x = self._lu.solve(turned)
-        x[:m] = (x[:m].reshape(-1, 3) @ R.T).ravel()
+        """x with T A(q_f) Tᵀ x = rhs, T turning by the fitted ψ(q) (one compiled call)."""
+        lu, pattern = self._lu, self._lu.pattern
+        x = np.empty_like(rhs)
+        kernels.turned_band_solve(
+            lu.factors, lu.pivots, pattern.kl, pattern.ku, pattern.order, self._fit,
+            self._slopes, self._drive.basis, self._vectors, q, rhs, x,
+        )  # fmt: skip
         return x
 
 
