@@ -32,6 +32,7 @@ from typing import Protocol
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import njit
 
 __all__ = [
     "System",
@@ -64,10 +65,17 @@ class System(Protocol):
     def generalized_force(self, q: np.ndarray, qd: np.ndarray, t: float) -> np.ndarray:
         """Q(q, q̇, t)."""
 
-    def newton_residual(
-        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, lam: np.ndarray, t: float
+    def newton_correction(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        lam: np.ndarray,
+        t: float,
+        factor: Factorisation,
     ) -> np.ndarray:
-        """[M q̈ + Φ_qᵀ λ − Q(q, q̇, t); Φ(q, t)]."""
+        """Newton's correction of [q; λ], ``factor.solve(−r, q)`` with the residual
+        r = [M q̈ + Φ_qᵀ λ − Q(q, q̇, t); Φ(q, t)]."""
 
     def newton_factor(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
@@ -190,6 +198,24 @@ class NewtonMatrix:
         self.factorisations += 1
 
 
+@njit(cache=True)
+def _kinematics(q, base, qd_0, qdd_0, h2_beta, h_gamma, c, a, qd, qdd):
+    """Write a = (q − base)/(h²β), q̇ = qd_0 + hγ a, q̈ = qdd_0 + c a into a, qd, qdd."""
+    for i in range(q.size):
+        a[i] = (q[i] - base[i]) / h2_beta
+        qd[i] = qd_0[i] + h_gamma * a[i]
+        qdd[i] = qdd_0[i] + c * a[i]
+
+
+@njit(cache=True)
+def _size(dx, n):
+    """max |dx[:n]| and whether every entry of dx is finite."""
+    largest = 0.0
+    for i in range(n):
+        largest = max(largest, abs(dx[i]))
+    return largest, np.all(np.isfinite(dx))
+
+
 class _RejectedError(Exception):
     """The kept matrix contracted too slowly: the step restarts from the predictor; args[0]
     is the iterations spent."""
@@ -253,15 +279,15 @@ def _iterate(
     *,
     kept: bool,
 ) -> tuple[State, int]:
-    """Newton from the predicted (a, λ) with the kept matrix (``kept``: raises _RejectedError) or
-    with one factorised at the predictor, as :func:`step` describes."""
+    """Newton from the predicted (a, λ) with the kept matrix (``kept``: raises
+    _RejectedError) or with one factorised at the predictor, as :func:`step` describes."""
     am, af, gamma, beta = p.alpha_m, p.alpha_f, p.gamma, p.beta
     t = s.t + h
     bp = (1.0 - am) / (h * h * beta * (1.0 - af))
     gp = gamma / (h * beta)
     base = s.q + h * s.qd + h * h * (0.5 - beta) * s.a
     q = base + h * h * beta * predicted[0]
-    lam = predicted[1]
+    lam = predicted[1].copy()
     n = system.n_q
     tol = p.tolerance * p.position_scale
     fresh = not kept
@@ -270,38 +296,32 @@ def _iterate(
     qd_0 = s.qd + h * (1.0 - gamma) * s.a
     qdd_0 = (am * s.a - af * s.qdd) / (1.0 - af)
     c = (1.0 - am) / (1.0 - af)
+    a, qd, qdd = np.empty(n), np.empty(n), np.empty(n)
     for it in range(1, p.max_iterations + 1):
-        a = (q - base) / (h * h * beta)
-        qd = qd_0 + h * gamma * a
-        qdd = qdd_0 + c * a
-        r = system.newton_residual(q, qd, qdd, lam, t)
+        _kinematics(q, base, qd_0, qdd_0, h * h * beta, h * gamma, c, a, qd, qdd)
         if fresh:
             newton.refresh(system, q, qd, lam, t, bp, gp)
-        dx = newton.factor.solve(-r, q)
-        norm = float(np.max(np.abs(dx[:n])))
+        dx = system.newton_correction(q, qd, qdd, lam, t, newton.factor)
+        norm, finite = _size(dx, n)
         # the contraction θ: 0 for a matrix factorised at this iterate (Newton's quadratic
         # convergence), measured from the second correction on, unknown (∞) before
         theta = 0.0 if fresh else norm / previous if previous < math.inf else math.inf
-        finite = math.isfinite(float(dx @ dx))
         slow = previous < math.inf and theta > p.contraction
         if kept and (not finite or (slow and not _converged(norm, theta, tol))):
             raise _RejectedError(it)
         if slow and not kept:
             # the matrix contracts too slowly here: refactorise at this iterate
             newton.refresh(system, q, qd, lam, t, bp, gp)
-            dx = newton.factor.solve(-r, q)
-            norm = float(np.max(np.abs(dx[:n])))
+            dx = system.newton_correction(q, qd, qdd, lam, t, newton.factor)
+            norm, finite = _size(dx, n)
             theta = norm / previous
-            finite = math.isfinite(float(dx @ dx))
         if not finite:
             raise NewtonError(t, f"Newton produced non-finite values at t = {t:.6g} s")
         fresh = False
-        q = q + dx[:n]
-        lam = lam + dx[n:]
+        q += dx[:n]
+        lam += dx[n:]
         if _converged(norm, theta, tol):
-            a = (q - base) / (h * h * beta)
-            qd = qd_0 + h * gamma * a
-            qdd = qdd_0 + c * a
+            _kinematics(q, base, qd_0, qdd_0, h * h * beta, h * gamma, c, a, qd, qdd)
             past = ((s.t, s.a, s.lam), *s.past[:1])
             return State(t=t, q=q, qd=qd, qdd=qdd, a=a, lam=lam, past=past), it
         previous = norm

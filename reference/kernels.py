@@ -138,3 +138,21 @@ def turned_band_solve(lu, pivots, kl, ku, order, fit, slopes, basis, vectors, q,
         x0, x1, x2 = out[v], out[v + 1], out[v + 2]
         for j in range(3):
             out[v + j] = R[j, 0] * x0 + R[j, 1] * x1 + R[j, 2] * x2
+
+
+@njit(cache=True)
+def newton_correction(
+    q, qd, qdd, lam, g, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+    m_pointer, m_index, m_value, driven, ia, ib, f, c0, external,
+    lu, pivots, kl, ku, order, fit, slopes, basis, vectors, r, dx,
+):  # fmt: skip
+    """Write into ``dx`` Newton's correction −A⁻¹ r: r the residual of
+    :func:`newton_residual` less the ``external`` force (n_q), solved as in
+    :func:`turned_band_solve`; ``r`` is scratch (n_q + n_c)."""
+    newton_residual(
+        q, qd, qdd, lam, g, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+        m_pointer, m_index, m_value, driven, ia, ib, f, c0, r,
+    )  # fmt: skip
+    for i in range(r.size):
+        r[i] = -(r[i] - external[i]) if i < external.size else -r[i]
+    turned_band_solve(lu, pivots, kl, ku, order, fit, slopes, basis, vectors, q, r, dx)

@@ -162,14 +162,19 @@ class CorotatedLU:
         #: rows giving Σ s_f·s and Σ a·(s_f × s) = Σ (a × s_f)·s from the slopes s of q
         self._fit = np.array([normal.ravel(), np.cross(a, normal).ravel()])
 
+    @property
+    def arguments(self) -> tuple:
+        """The arguments of :func:`reference.kernels.turned_band_solve` before q."""
+        lu, pattern = self._lu, self._lu.pattern
+        return (
+            lu.factors, lu.pivots, pattern.kl, pattern.ku, pattern.order, self._fit,
+            self._slopes, self._drive.basis, self._vectors,
+        )  # fmt: skip
+
     def solve(self, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
         """x with T A(q_f) Tᵀ x = rhs, T turning by the fitted ψ(q) (one compiled call)."""
-        lu, pattern = self._lu, self._lu.pattern
         x = np.empty_like(rhs)
-        kernels.turned_band_solve(
-            lu.factors, lu.pivots, pattern.kl, pattern.ku, pattern.order, self._fit,
-            self._slopes, self._drive.basis, self._vectors, q, rhs, x,
-        )  # fmt: skip
+        kernels.turned_band_solve(*self.arguments, q, rhs, x)
         return x
 
 
@@ -224,6 +229,8 @@ class Beam:
             math.nan,
             drive.values(0.0),
         )
+        #: (t, external force at t) of the last t asked (Newton asks at one t)
+        self._external = (math.nan, np.zeros(self.n_q))
         self._build_constraints()
         self._build_newton_pattern()
 
@@ -398,6 +405,30 @@ class Beam:
         if self.line_load is not None:
             out[: self.n_q] -= self.external_force(t)
         return out
+
+    def newton_correction(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        lam: np.ndarray,
+        t: float,
+        factor: CorotatedLU,
+    ) -> np.ndarray:
+        """Newton's correction −A⁻¹ r of [Δq; Δλ]: ``factor.solve(−newton_residual(…), q)``
+        in one compiled call."""
+        n = self.n_q + self.n_c
+        scratch, dx = np.empty(n), np.empty(n)
+        el = self.element
+        if self._external[0] != t:
+            self._external = (t, self.external_force(t))
+        kernels.newton_correction(
+            q, qd, qdd, lam, self._drive_values(t)[0], self.beta, el.n_el, *self._forms,
+            el.W, el.s0, self._M_csr.indptr, self._M_csr.indices, self._M_csr.data,
+            self.driven, self._ia, self._ib, self._f, self._c0, self._external[1],
+            *factor.arguments, scratch, dx,
+        )  # fmt: skip
+        return dx
 
     def newton_factor(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
