@@ -4,8 +4,8 @@ Guide, 3rd ed., SIAM 1999, §5.3.2; the substitutions are compiled in :mod:`refe
 
 The ANCF chain couples only neighbouring nodes, so once the unknowns are ordered node by node
 its Newton matrix is banded: the factorisation costs O(n k²) for half-bandwidth k instead of a
-general sparse LU's analysis and fill-in work, and the assembly is one ``bincount`` into the
-band array, with no sparse-matrix object built.
+general sparse LU's analysis and fill-in work, and the entries are added straight into the
+band array at their precomputed positions, with no sparse-matrix object built.
 """
 
 from __future__ import annotations
@@ -57,13 +57,14 @@ class BandPattern:
         self.rows = 2 * self.kl + self.ku + 1
         self.n = n
         # entry (i, j) sits at band row kl + ku + i − j of column j (column-major storage)
-        self._flat = j * self.rows + self.kl + self.ku + i - j
+        flat = j * self.rows + self.kl + self.ku + i - j
+        #: per piece, the flat positions in the band storage of its entries
+        self.positions = np.split(flat, np.cumsum([np.size(r) for r, _ in pieces])[:-1])
 
-    def assemble(self, data: list[np.ndarray]) -> np.ndarray:
-        """The band storage (rows × n, Fortran order) of Σ_pieces COO(data_k)."""
-        values = np.concatenate([np.asarray(d, dtype=float).ravel() for d in data])
-        flat = np.bincount(self._flat, weights=values, minlength=self.rows * self.n)
-        return flat.reshape(self.n, self.rows).T
+    def storage(self) -> np.ndarray:
+        """A zero band storage (rows × n, Fortran order); ``storage().reshape(-1, order="F")``
+        is its flat view, which the positions index."""
+        return np.zeros((self.rows, self.n), order="F")
 
     def factor(self, band: np.ndarray) -> BandLU:
         """Band LU with partial pivoting of an assembled matrix.

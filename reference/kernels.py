@@ -156,3 +156,79 @@ def newton_correction(
     for i in range(r.size):
         r[i] = -(r[i] - external[i]) if i < external.size else -r[i]
     turned_band_solve(lu, pivots, kl, ku, order, fit, slopes, basis, vectors, q, r, dx)
+
+
+@njit(cache=True)
+def newton_band(
+    q, qd, lam, bp, gp, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+    m_value, m_at, block_at, hessian_f, hessian_at, driven, ia, ib, f, jacobian_at,
+    transpose_at, band,
+):  # fmt: skip
+    """Add Newton's matrix [[bp M + gp C_t + K_t + Σλ Φ_qq, Φ_qᵀ], [Φ_q, 0]] into the flat
+    band storage ``band`` at the positions ``*_at`` of its entries (as
+    :class:`reference.band.BandPattern` places them): the mass entries ``m_value``; per
+    element K_e + gp C_e with K_e = Σ_p W_p [g gᵀ + s A_p + β (g ġᵀ + ṡ A_p)] and
+    C_e = β Σ_p W_p g gᵀ (g = A_p e, s = m_p − m_p⁰, ṡ = g·ė: the algebra of
+    :meth:`reference.ancf.Element.stiffness` and :meth:`~reference.ancf.Element.damping`,
+    24 × 24 row-major per element); the constraint Hessian f λ (``hessian_f`` per entry,
+    the multiplier of entry k is the bilinear constraint k div 3 of each half); Φ_q's
+    entries (the drive's ones, then f q[ib], f q[ia]) at ``jacobian_at`` and
+    ``transpose_at``."""
+    for k in range(m_value.size):
+        band[m_at[k]] += bp * m_value[k]
+    P = weight.size
+    g = np.zeros((P, 24))
+    gd = np.zeros((P, 24))
+    left = np.empty((P, 24))
+    for e in range(n_el):
+        base = 12 * e
+        g[:, :] = 0.0
+        gd[:, :] = 0.0
+        for p in range(P):
+            for k in range(pointer[p], pointer[p + 1]):
+                a, b, c = slot_a[k], slot_b[k], value[k]
+                for j in range(3):
+                    g[p, 3 * a + j] += c * q[base + 3 * b + j]
+                    gd[p, 3 * a + j] += c * qd[base + 3 * b + j]
+        # the outer products Σ_p W_p [(1 + β gp) g gᵀ + β g ġᵀ] as matrix products
+        for p in range(P):
+            for i in range(24):
+                left[p, i] = weight[p] * (1.0 + beta * gp) * g[p, i]
+        K = np.dot(left.T, g)
+        if beta > 0.0:
+            for p in range(P):
+                for i in range(24):
+                    left[p, i] = weight[p] * beta * g[p, i]
+            K += np.dot(left.T, gd)
+        # the forms' part W_p (s + β ṡ) A_p, A_p = C_p ⊗ I₃
+        for p in range(P):
+            m = 0.0
+            rate = 0.0
+            for i in range(24):
+                m += q[base + i] * g[p, i]
+                rate += qd[base + i] * g[p, i]
+            wf = weight[p] * (0.5 * m - s0[e, p] + beta * rate)
+            for k in range(pointer[p], pointer[p + 1]):
+                a, b, c = slot_a[k], slot_b[k], value[k]
+                for j in range(3):
+                    K[3 * a + j, 3 * b + j] += wf * c
+        at = block_at[e]
+        for i in range(24):
+            for j in range(24):
+                band[at[24 * i + j]] += K[i, j]
+    n_h = hessian_f.size // 2
+    nd = driven.size
+    for k in range(hessian_f.size):
+        band[hessian_at[k]] += hessian_f[k] * lam[nd + (k % n_h) // 3]
+    for i in range(nd):
+        band[jacobian_at[i]] += 1.0
+        band[transpose_at[i]] += 1.0
+    n_b = f.size * 3
+    for k in range(f.size):
+        for j in range(3):
+            x = f[k] * q[ib[k, j]]
+            y = f[k] * q[ia[k, j]]
+            band[jacobian_at[nd + 3 * k + j]] += x
+            band[transpose_at[nd + 3 * k + j]] += x
+            band[jacobian_at[nd + n_b + 3 * k + j]] += y
+            band[transpose_at[nd + n_b + 3 * k + j]] += y

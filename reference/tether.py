@@ -346,6 +346,10 @@ class Beam:
         ]
         self._newton = Pattern(pieces, (n + self.n_c, n + self.n_c))
         self._newton_band = BandPattern(pieces, n + self.n_c, self._band_order())
+        m_at, block_at, hessian_at, transpose_at, jacobian_at = self._newton_band.positions
+        #: the band positions of the pieces, in the order of kernels.newton_band
+        self._band_at = (m_at, block_at.reshape(self.n_el, -1), self._hf, hessian_at)
+        self._jacobian_at = (jacobian_at, transpose_at)
         self._jacobian = Pattern([(self._jrows, self._jcols)], (self.n_c, n))
 
     def _band_order(self) -> np.ndarray:
@@ -433,11 +437,17 @@ class Beam:
     def newton_factor(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
     ) -> CorotatedLU:
-        """The band LU of :meth:`newton_system`'s matrix (the same entries, assembled into
-        band storage and factorised by LAPACK, no sparse matrix built), to be applied at q
-        or, turned about the drive's axis, at later iterates."""
-        _, _, data = self._newton_entries(q, qd, lam, bp, gp)
-        lu = self._newton_band.factor(self._newton_band.assemble(data))
+        """The band LU of :meth:`newton_system`'s matrix (the same entries, compiled straight
+        into band storage, :func:`reference.kernels.newton_band`, and factorised by LAPACK),
+        to be applied at q or, turned about the drive's axis, at later iterates."""
+        el, band = self.element, self._newton_band.storage()
+        m_at, block_at, hessian_f, hessian_at = self._band_at
+        kernels.newton_band(
+            q, qd, lam, bp, gp, self.beta, el.n_el, *self._forms, el.W, el.s0,
+            self._m_coo.data, m_at, block_at, hessian_f, hessian_at, self.driven, self._ia,
+            self._ib, self._f, *self._jacobian_at, band.reshape(-1, order="F"),
+        )  # fmt: skip
+        lu = self._newton_band.factor(band)
         # [q; λ] begins with the coordinate 3-vectors and the drive's reaction 3-vectors
         return CorotatedLU(lu, self.drive, q, self._slopes, self.n_q + len(self.driven))
 

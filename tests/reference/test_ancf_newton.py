@@ -27,8 +27,10 @@ def _iterate(beam, q0, seed: int = 0):
     return q, 1e-2 * rng.standard_normal(beam.n_q), rng.standard_normal(beam.n_c)
 
 
-def test_the_band_lu_solves_the_sparse_newton_matrix():
-    beam, q0 = _beam()
+@pytest.mark.parametrize("law", ["none", "kelvin-voigt"])
+def test_the_band_lu_solves_the_sparse_newton_matrix(law):
+    # the compiled band assembly against newton_system's sparse (NumPy) one
+    beam, q0 = _beam(law)
     q, qd, lam = _iterate(beam, q0)
     _, _, A = beam.newton_system(q, qd, lam, 3.0, 1.2e3, 40.0)
     rhs = np.random.default_rng(1).standard_normal(A.shape[0])
