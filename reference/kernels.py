@@ -1,12 +1,14 @@
-"""The Newton residual of the ANCF chain compiled by Numba (LLVM), for the integrator's inner
-loop: [M q̈ + Φ_qᵀ λ − Q_e − Q_d; Φ] in one call, the same algebra as
-:meth:`reference.ancf.Element.state` and :meth:`reference.tether.Beam.constraints`.
+"""The ANCF chain's Newton iteration compiled by Numba (LLVM): the residual
+[M q̈ + Φ_qᵀ λ − Q_e − Q_d; Φ] (the algebra of :meth:`reference.ancf.Element.state` and
+:meth:`reference.tether.Beam.constraints`), Newton's matrix straight into band storage (that
+of :meth:`reference.tether.Beam.newton_system`), the band LU's substitutions with the turn of
+:class:`reference.tether.CorotatedLU`, and the correction −A⁻¹ r in one call.
 
-The element force loops over elements and Gauss points with the nonzero entries of each slot
-matrix C_p (16 or fewer of 64): A_p e = (C_p ⊗ I₃) e, m_p = ½ eᵀ A_p e, and
-Q = −Σ_p W_p (m_p − m_p⁰ + β ṁ_p) A_p e. In NumPy the same residual is some 35 array
-operations of a microsecond each on vectors of a few hundred entries; compiled it is one
-call (``cache=True``: compiled once per machine, then loaded from ``__pycache__``).
+The element force loops over elements and Gauss points with the nonzero rows of each slot
+matrix C_p (4 or 6 of 8, each with 4 or fewer entries): A_p e = (C_p ⊗ I₃) e,
+m_p = ½ eᵀ A_p e, and Q = −Σ_p W_p (m_p − m_p⁰ + β ṁ_p) A_p e. In NumPy the same residual is
+some 35 array operations of a microsecond each on vectors of a few hundred entries; compiled
+it is one call (``cache=True``: compiled once per machine, then loaded from ``__pycache__``).
 """
 
 from __future__ import annotations
@@ -14,20 +16,35 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["newton_residual", "sparse_forms"]
+__all__ = [
+    "newton_band",
+    "newton_correction",
+    "newton_residual",
+    "sparse_forms",
+    "turned_band_solve",
+]
 
 
 def sparse_forms(C: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The nonzero entries of the slot matrices C (P, 8, 8): row pointer (P + 1), slot a,
-    slot b and value, point by point."""
+    """The slot matrices C (P, 8, 8) by their nonzero rows: the rows of point p are
+    pointer[p] … pointer[p + 1] − 1, row r is slot ``slot[r]`` with the entries ``value[r]``
+    in the slots ``column[r]`` (padded with zeros to the longest row, so that every row's
+    loop has one length: a zero entry adds an exact 0)."""
     points, a, b = np.nonzero(C)
-    pointer = np.searchsorted(points, np.arange(C.shape[0] + 1))
-    return pointer, a, b, C[points, a, b]
+    keys, starts, counts = np.unique(points * 8 + a, return_index=True, return_counts=True)
+    width = int(counts.max())
+    column = np.zeros((keys.size, width), dtype=np.int64)
+    value = np.zeros((keys.size, width))
+    for r, (start, count) in enumerate(zip(starts, counts, strict=True)):
+        entries = slice(start, start + count)
+        column[r, :count], value[r, :count] = b[entries], C[points[entries], a[entries], b[entries]]
+    pointer = np.searchsorted(keys // 8, np.arange(C.shape[0] + 1))
+    return pointer, keys % 8, column, value
 
 
 @njit(cache=True)
 def newton_residual(
-    q, qd, qdd, lam, g, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+    q, qd, qdd, lam, g, beta, n_el, pointer, slot, column, value, weight, s0,
     m_pointer, m_index, m_value, driven, ia, ib, f, c0, out,
 ):  # fmt: skip
     """Write [M q̈ + Φ_qᵀ λ − Q_e − Q_d; Φ] into ``out`` (n_q + n_c).
@@ -43,31 +60,43 @@ def newton_residual(
         for k in range(m_pointer[i], m_pointer[i + 1]):
             acc += m_value[k] * qdd[m_index[k]]
         out[i] = acc
-    G = np.empty((8, 3))
-    F = np.empty((8, 3))
+    G = np.empty((column.shape[0], 3))
+    F = np.empty(24)
     for e in range(n_el):
-        base = 12 * e
-        F[:, :] = 0.0
+        # the element's vector and rate (slot a, component j at 3a + j), as contiguous slices
+        x, v = q[12 * e : 12 * e + 24], qd[12 * e : 12 * e + 24]
+        F[:] = 0.0
         for p in range(weight.size):
-            G[:, :] = 0.0
-            for k in range(pointer[p], pointer[p + 1]):
-                a, b, c = slot_a[k], slot_b[k], value[k]
-                for j in range(3):
-                    G[a, j] += c * q[base + 3 * b + j]
+            # A_p e on the slots it reaches (G, row by row) and m_p = ½ e·A_p e
             m = 0.0
+            for r in range(pointer[p], pointer[p + 1]):
+                g0 = g1 = g2 = 0.0
+                for t in range(column.shape[1]):
+                    b, c = 3 * column[r, t], value[r, t]
+                    g0 += c * x[b]
+                    g1 += c * x[b + 1]
+                    g2 += c * x[b + 2]
+                G[r, 0], G[r, 1], G[r, 2] = g0, g1, g2
+                i = 3 * slot[r]
+                m += x[i] * g0
+                m += x[i + 1] * g1
+                m += x[i + 2] * g2
             rate = 0.0
-            for a in range(8):
-                for j in range(3):
-                    m += q[base + 3 * a + j] * G[a, j]
-                    if beta > 0.0:
-                        rate += qd[base + 3 * a + j] * G[a, j]
+            if beta > 0.0:
+                for r in range(pointer[p], pointer[p + 1]):
+                    i = 3 * slot[r]
+                    rate += v[i] * G[r, 0]
+                    rate += v[i + 1] * G[r, 1]
+                    rate += v[i + 2] * G[r, 2]
             w = weight[p] * (0.5 * m - s0[e, p] + beta * rate)
-            for a in range(8):
-                for j in range(3):
-                    F[a, j] += w * G[a, j]
-        for a in range(8):
-            for j in range(3):
-                out[base + 3 * a + j] += F[a, j]
+            for r in range(pointer[p], pointer[p + 1]):
+                i = 3 * slot[r]
+                F[i] += w * G[r, 0]
+                F[i + 1] += w * G[r, 1]
+                F[i + 2] += w * G[r, 2]
+        y = out[12 * e : 12 * e + 24]
+        for i in range(24):
+            y[i] += F[i]
     nd = driven.size
     for i in range(nd):
         out[driven[i]] += lam[i]
@@ -142,7 +171,7 @@ def turned_band_solve(lu, pivots, kl, ku, order, fit, slopes, basis, vectors, q,
 
 @njit(cache=True)
 def newton_correction(
-    q, qd, qdd, lam, g, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+    q, qd, qdd, lam, g, beta, n_el, pointer, slot, column, value, weight, s0,
     m_pointer, m_index, m_value, driven, ia, ib, f, c0, external,
     lu, pivots, kl, ku, order, fit, slopes, basis, vectors, r, dx,
 ):  # fmt: skip
@@ -150,7 +179,7 @@ def newton_correction(
     :func:`newton_residual` less the ``external`` force (n_q), solved as in
     :func:`turned_band_solve`; ``r`` is scratch (n_q + n_c)."""
     newton_residual(
-        q, qd, qdd, lam, g, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+        q, qd, qdd, lam, g, beta, n_el, pointer, slot, column, value, weight, s0,
         m_pointer, m_index, m_value, driven, ia, ib, f, c0, r,
     )  # fmt: skip
     for i in range(r.size):
@@ -160,7 +189,7 @@ def newton_correction(
 
 @njit(cache=True)
 def newton_band(
-    q, qd, lam, bp, gp, beta, n_el, pointer, slot_a, slot_b, value, weight, s0,
+    q, qd, lam, bp, gp, beta, n_el, pointer, slot, column, value, weight, s0,
     m_value, m_at, block_at, hessian_f, hessian_at, driven, ia, ib, f, jacobian_at,
     transpose_at, band,
 ):  # fmt: skip
@@ -185,11 +214,13 @@ def newton_band(
         g[:, :] = 0.0
         gd[:, :] = 0.0
         for p in range(P):
-            for k in range(pointer[p], pointer[p + 1]):
-                a, b, c = slot_a[k], slot_b[k], value[k]
-                for j in range(3):
-                    g[p, 3 * a + j] += c * q[base + 3 * b + j]
-                    gd[p, 3 * a + j] += c * qd[base + 3 * b + j]
+            for r in range(pointer[p], pointer[p + 1]):
+                a = slot[r]
+                for t in range(column.shape[1]):
+                    b, c = column[r, t], value[r, t]
+                    for j in range(3):
+                        g[p, 3 * a + j] += c * q[base + 3 * b + j]
+                        gd[p, 3 * a + j] += c * qd[base + 3 * b + j]
         # the outer products Σ_p W_p [(1 + β gp) g gᵀ + β g ġᵀ] as matrix products
         for p in range(P):
             for i in range(24):
@@ -208,10 +239,12 @@ def newton_band(
                 m += q[base + i] * g[p, i]
                 rate += qd[base + i] * g[p, i]
             wf = weight[p] * (0.5 * m - s0[e, p] + beta * rate)
-            for k in range(pointer[p], pointer[p + 1]):
-                a, b, c = slot_a[k], slot_b[k], value[k]
-                for j in range(3):
-                    K[3 * a + j, 3 * b + j] += wf * c
+            for r in range(pointer[p], pointer[p + 1]):
+                a = slot[r]
+                for t in range(column.shape[1]):
+                    b, c = column[r, t], value[r, t]
+                    for j in range(3):
+                        K[3 * a + j, 3 * b + j] += wf * c
         at = block_at[e]
         for i in range(24):
             for j in range(24):
