@@ -209,11 +209,14 @@ def _kinematics(q, base, qd_0, qdd_0, h2_beta, h_gamma, c, a, qd, qdd):
 
 @njit(cache=True)
 def _size(dx, n):
-    """max |dx[:n]| and whether every entry of dx is finite."""
-    largest = 0.0
-    for i in range(n):
-        largest = max(largest, abs(dx[i]))
-    return largest, np.all(np.isfinite(dx))
+    """max |dx[:n]| (NaN if one is) and whether dx·dx is finite."""
+    largest, total = 0.0, 0.0
+    for i in range(dx.size):
+        total += dx[i] * dx[i]
+        x = abs(dx[i])
+        if i < n and (x > largest or x != x):
+            largest = x
+    return largest, math.isfinite(total)
 
 
 class _RejectedError(Exception):

@@ -132,3 +132,21 @@ def test_large_undamped_steps_converge_to_the_step_s_own_solution(fields):
     result = api.run(scenario, plots=False)
     assert result.status == "completed", result.message
     assert np.max(np.abs(result.energy_balance_residual)) < 1e-3
+
+
+def test_a_kept_matrix_that_contracts_too_slowly_gives_way_to_the_fresh_step():
+    """A kept matrix factorised far from the step (a perturbed state) is dropped and the
+    step restarted from the predictor: the result is the fresh-matrix step's, bit for bit."""
+    beam, q0 = _beam("none")
+    p = Parameters(tolerance=1e-11, position_scale=beam.length)
+    s = initial_state(beam, q0, np.zeros(beam.n_q), 0.0)
+    for _ in range(5):
+        s, _ = step(beam, s, 0.05, p, NewtonMatrix())
+    fresh_newton = NewtonMatrix()
+    fresh, fresh_its = step(beam, s, 0.05, p, fresh_newton)
+    kept = NewtonMatrix()
+    kept.refresh(beam, *_iterate(beam, s.q, seed=6), s.t, *fresh_newton.coefficients)
+    new, its = step(beam, s, 0.05, p, kept)
+    assert kept.factorisations == 2  # the kept matrix, then the restart's
+    assert its > fresh_its
+    assert np.array_equal(new.q, fresh.q) and np.array_equal(new.lam, fresh.lam)
