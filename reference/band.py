@@ -30,13 +30,12 @@ class BandLU:
 
 
 class BandPattern:
-    """Sum of COO pieces with fixed (row, column) lists, assembled into LAPACK band storage of
-    the matrix permuted by ``order``.
+    """Sum of COO pieces with fixed (row, column) lists in LAPACK band storage of the matrix
+    permuted by ``order``: where each entry goes (``positions``), filled by the caller.
 
     Parameters
     ----------
-    pieces : (rows, cols) index arrays, one pair per piece, in the order ``assemble`` takes
-        their data.
+    pieces : (rows, cols) index arrays, one pair per piece, in the order of ``positions``.
     n : matrix size (square).
     order : the permutation: position k of the banded matrix holds unknown ``order[k]``.
     """

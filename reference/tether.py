@@ -347,7 +347,8 @@ class Beam:
         self._newton = Pattern(pieces, (n + self.n_c, n + self.n_c))
         self._newton_band = BandPattern(pieces, n + self.n_c, self._band_order())
         m_at, block_at, hessian_at, transpose_at, jacobian_at = self._newton_band.positions
-        #: the band positions of the pieces, in the order of kernels.newton_band
+        #: the band positions of the pieces (with the Hessian's factors f), in the order of
+        #: kernels.newton_band
         self._band_at = (m_at, block_at.reshape(self.n_el, -1), self._hf, hessian_at)
         self._jacobian_at = (jacobian_at, transpose_at)
         self._jacobian = Pattern([(self._jrows, self._jcols)], (self.n_c, n))
