@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -105,22 +106,23 @@ class Parameters:
     #: Newton iteration limit per step
     max_iterations: int = 30
     #: largest contraction θ = ‖Δq_k‖/‖Δq_{k−1}‖ accepted before the Newton matrix is
-    #: refactorised at the current iterate
+    #: refactorised at the current iterate or, kept from an earlier step, dropped for a
+    #: restart from the predictor
     contraction: float = 0.05
 
-    @property
+    @cached_property
     def alpha_m(self) -> float:
         return (2.0 * self.rho_infinity - 1.0) / (self.rho_infinity + 1.0)
 
-    @property
+    @cached_property
     def alpha_f(self) -> float:
         return self.rho_infinity / (self.rho_infinity + 1.0)
 
-    @property
+    @cached_property
     def gamma(self) -> float:
         return 0.5 - self.alpha_m + self.alpha_f
 
-    @property
+    @cached_property
     def beta(self) -> float:
         return 0.25 * (self.gamma + 0.5) ** 2
 
@@ -147,9 +149,12 @@ def predict(s: State, t: float) -> tuple[np.ndarray, np.ndarray]:
     at a shifted time, Arnold & Brüls 2007), so the predictor's error in q = base + h²β a
     falls from O(h³) (constant a) to O(h⁵); it changes the iterations, not the solution."""
     points = [(s.t, s.a, s.lam), *s.past]
-    a, lam = np.zeros_like(s.a), np.zeros_like(s.lam)
-    for i, (ti, ai, li) in enumerate(points):
-        weight = math.prod((t - tj) / (ti - tj) for j, (tj, _, _) in enumerate(points) if j != i)
+    weights = [
+        math.prod((t - tj) / (ti - tj) for j, (tj, _, _) in enumerate(points) if j != i)
+        for i, (ti, _, _) in enumerate(points)
+    ]
+    a, lam = weights[0] * s.a, weights[0] * s.lam
+    for weight, (_, ai, li) in zip(weights[1:], points[1:], strict=True):
         a += weight * ai
         lam += weight * li
     return a, lam

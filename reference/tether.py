@@ -104,11 +104,11 @@ class Drive:
         # R, dR/dθ, d²R/dθ² in the basis (I, [a]×, a aᵀ), applied to X and Z
         coefficients = np.array([[c, s, 1.0 - c], [-s, c, s], [-c, -s, c]])
         R, dR, d2R = coefficients @ self._columns
-        zero = np.zeros(3)
-        g = np.concatenate([zero, R])
-        gd = np.concatenate([zero, dR * w])
-        gdd = np.concatenate([zero, d2R * (w * w) + dR * wd])
-        return g, gd, gdd
+        g = np.zeros((3, 9))  # rows g, ġ, g̈; r_0 = 0
+        g[0, 3:] = R
+        g[1, 3:] = dR * w
+        g[2, 3:] = d2R * (w * w) + dR * wd
+        return g[0], g[1], g[2]
 
 
 def straight_coordinates(n_el: int, length: float) -> np.ndarray:
