@@ -255,13 +255,15 @@ def run(
     finally:
         recorder.close()
     stats["factorisations"] = newton.factorisations
+    steps = int(round(state.t / h))
+    stats["iterations_per_step"] = stats["newton_iterations"] / steps if steps else 0.0
     return recorder.result(
         scenario=scenario,
         model="ancf",
         status=status,
         message=message,
         t_reached=state.t,
-        steps=int(round(state.t / h)),
+        steps=steps,
         wall_seconds=time.perf_counter() - start,
         statistics=stats,
     )
