@@ -247,9 +247,9 @@ def step(
 
     A matrix kept from an earlier step (built for this h) is tried first, from the predictor.
     It is rejected, and the step restarted from the predictor with a matrix factorised there,
-    as soon as a correction short of the stopping test shrinks by less than ``p.contraction``
-    (or is not finite, or the iterations run out). An accepted iteration thus contracted by
-    θ_k ≤ ``p.contraction`` until it stopped: θ_k = ‖(I − A₀⁻¹ Ā_k) Δq_{k−1}‖/‖Δq_{k−1}‖
+    as soon as a correction short of the tolerance shrinks by less than ``p.contraction`` (or
+    is not finite, or the iterations run out). An accepted iteration thus contracted by
+    θ_k ≤ ``p.contraction`` until it met the tolerance: θ_k = ‖(I − A₀⁻¹ Ā_k) Δq_{k−1}‖/‖Δq_{k−1}‖
     with Ā_k the mean Jacobian along the previous correction, so the kept matrix A₀ stood
     for the Jacobian along the whole path from the predictor, the path of Newton from the
     predictor. Refactorising at the iterate reached instead, after a poor first correction,
@@ -257,6 +257,14 @@ def step(
     equations, the energy balance 2.3 J off (tests/reference/test_ancf_newton.py). The
     restarted iteration is full Newton's first step, then the same matrix while each
     correction shrinks by ``p.contraction`` or more, refactorised at the iterate otherwise.
+
+    A kept matrix stops only when the estimated remaining error θ/(1 − θ)‖Δq‖ (and ‖Δq‖) is
+    within ``p.contraction`` times the tolerance: it converges linearly, so the tolerance
+    alone left up to the tolerance in a step (2.9e-10 m at 3e-10 m, 16 elements), where a
+    fresh matrix's last correction leaves a quadratically small remainder (≤ 2e-14 m); the
+    supercritical spin amplifies such differences (set30-super-n6 over 1500 s: 2.5e-9 m from
+    the fresh matrices' run with the tolerance alone, 2e-10 m with this, as between the fresh
+    matrices' runs at tolerances 1e-10, 1e-11 and 1e-12).
 
     Raises
     ------
@@ -298,6 +306,8 @@ def _iterate(
     lam = predicted[1].copy()
     n = system.n_q
     tol = p.tolerance * p.position_scale
+    # a kept matrix converges linearly: it stops one contraction below the tolerance
+    stop = p.contraction * tol if kept else tol
     fresh = not kept
     previous = math.inf
     # a, q̇, q̈ of the iterate q: a = (q − base)/(h²β), q̇ = qd_0 + hγ a, q̈ = qdd_0 + c a
@@ -328,7 +338,7 @@ def _iterate(
         fresh = False
         q += dx[:n]
         lam += dx[n:]
-        if _converged(norm, theta, tol):
+        if _converged(norm, theta, stop):
             _kinematics(q, base, qd_0, qdd_0, h * h * beta, h * gamma, c, a, qd, qdd)
             past = ((s.t, s.a, s.lam), *s.past[:1])
             return State(t=t, q=q, qd=qd, qdd=qdd, a=a, lam=lam, past=past), it
