@@ -86,10 +86,12 @@ def test_an_old_matrix_converges_to_the_full_newton_step(law):
         if newton.factorisations == 1:
             kept = newton.factor
     newton.factor, newton.coefficients = kept, newton.coefficients
+    factorisations = newton.factorisations
     old, _ = step(beam, s, 0.05, p, newton)
     fresh, _ = step(beam, s, 0.05, p, NewtonMatrix())
-    assert newton.factorisations >= 1
-    assert np.max(np.abs(old.q - fresh.q)) < 10 * p.tolerance * p.position_scale
+    assert newton.factorisations == factorisations  # the old matrix served the step
+    # it stops one contraction below the tolerance
+    assert np.max(np.abs(old.q - fresh.q)) < p.contraction * p.tolerance * p.position_scale
     # λ is not part of the stopping test: it follows q to the contraction of the last step
     assert np.allclose(old.lam, fresh.lam, rtol=0, atol=1e-6 * np.max(np.abs(fresh.lam)))
 
