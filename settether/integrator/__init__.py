@@ -6,15 +6,23 @@ Use::
     initial = consistent_initial_state(system, q0, qd0, t0=0.0, options=options)
     result = integrate(system, initial, n_steps, options, observer=..., record_every=10)
     if result.failure is not None: print(result.failure)
+
+or, with error-controlled steps that land on the given stop times and on t_end::
+
+    control = StepControl(tolerance=1e-6, dt_initial=1e-3, dt_min=1e-6)
+    result = integrate_adaptive(system, initial, t_end, options, control, stops=[...])
 """
 
+from settether.integrator.adaptive import StepControl, integrate_adaptive
 from settether.integrator.ali3p import Observer, consistent_initial_state, integrate, step
+from settether.integrator.compiled_terms import CompiledPlan, CompiledTerms
 from settether.integrator.options import Ali3pOptions
 from settether.integrator.penalty import effective_mass_penalty, smallest_scaled_penalty
 from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
     RunStatistics,
+    StepChunk,
     StepReport,
     StepState,
 )
@@ -23,18 +31,23 @@ from settether.integrator.tangent import Tangent
 
 __all__ = [
     "Ali3pOptions",
+    "CompiledPlan",
+    "CompiledTerms",
     "ConstrainedSystem",
     "ConvergenceError",
     "FusedTerms",
     "IntegrationResult",
     "Observer",
     "RunStatistics",
+    "StepChunk",
     "StepReport",
+    "StepControl",
     "StepState",
     "Tangent",
     "consistent_initial_state",
     "effective_mass_penalty",
     "integrate",
+    "integrate_adaptive",
     "smallest_scaled_penalty",
     "step",
 ]

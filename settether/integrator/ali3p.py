@@ -43,7 +43,10 @@ its tolerance: the tangent's penalty alone would leave a residual of relative si
 
 The system's terms come through :class:`~.terms.StepTerms`: one fused evaluation per Newton
 iteration and one per tangent when the system offers them (:class:`~.system.FusedTerms`),
-else the protocol's separate callbacks; the iterates are the same either way.
+else the protocol's separate callbacks; the iterates are the same either way. A system that
+describes its terms as block kernels (:class:`~.compiled_terms.CompiledTerms`) is stepped by
+the same iteration compiled (:mod:`~.compiled_step`), and :func:`integrate` can take its steps
+in chunks, one compiled call each (``chunk_observer``).
 """
 
 from __future__ import annotations
@@ -60,11 +63,12 @@ from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
     RunStatistics,
+    StepChunk,
     StepReport,
     StepState,
 )
 from settether.integrator.system import ConstrainedSystem
-from settether.integrator.tangent import Tangent
+from settether.integrator.tangent import SAME_STEP, Tangent
 
 __all__ = ["Observer", "consistent_initial_state", "integrate", "step"]
 
@@ -150,10 +154,14 @@ def step(
     dt: float,
     options: Ali3pOptions,
     tangent: Tangent,
+    *,
+    predictor: np.ndarray | None = None,
 ) -> tuple[StepState, StepReport]:
     """One trapezoidal ALi3-P step of size ``dt`` from ``state`` (module docstring).
 
     ``tangent`` is updated in place (factorisation reuse); ``state`` is not modified.
+    ``predictor``: Newton's first iterate q⁰_{n+1} (n_q,); None: the Taylor predictor
+    q_n + Δt q̇_n + (Δt²/2) q̈_n.
 
     Raises
     ------
@@ -163,7 +171,7 @@ def step(
     """
     compiled = tangent.compiled_of(system)
     if compiled is not None:
-        return _compiled_step(compiled, state, dt, options, tangent)
+        return _compiled_step(compiled, state, dt, options, tangent, predictor)
     alpha = options.alpha
     h = 0.25 * dt * dt
     c1 = 2.0 / dt
@@ -172,9 +180,9 @@ def step(
     q_n, qd_n, qdd_n = state.q, state.qd, state.qdd
     qd_hat = -c1 * q_n - qd_n
     qdd_hat = -c2 * q_n - (4.0 / dt) * qd_n - qdd_n
-    q = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
+    q = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n if predictor is None else predictor
     lam = state.lam
-    if tangent.dt != dt or tangent.skip_reuse():
+    if not tangent.built_for(dt) or tangent.skip_reuse():
         tangent.invalidate()
     reused = tangent.solve is not None  # this step begins with a kept factorisation
     factorisations = tangent.factorisations
@@ -186,15 +194,7 @@ def step(
     terms = tangent.terms_of(system)
 
     def failure(reason: str) -> ConvergenceError:
-        return ConvergenceError(
-            t=state.t,
-            t_failed=state.t,
-            dt=dt,
-            reason=reason,
-            iterations=iterations,
-            position_change=dq_norm,
-            constraint_residual=phi_norm,
-        )
+        return _failure(state, dt, (reason, iterations, dq_norm, phi_norm))
 
     try:
         while True:
@@ -272,27 +272,34 @@ def step(
     return StepState(t=t1, q=q, qd=qd, qdd=qdd, lam=lam), report
 
 
+def _failure(state: StepState, dt: float, failed: tuple) -> ConvergenceError:
+    """The :class:`ConvergenceError` of the step of size dt from ``state`` that failed:
+    ``failed`` = (reason, iterations, last max|Δq|, max|Φ|)."""
+    reason, iterations, dq_norm, phi_norm = failed
+    return ConvergenceError(
+        t=state.t,
+        t_failed=state.t,
+        dt=dt,
+        reason=reason,
+        iterations=iterations,
+        position_change=dq_norm,
+        constraint_residual=phi_norm,
+    )
+
+
 def _compiled_step(
     compiled: CompiledStepper,
     state: StepState,
     dt: float,
     options: Ali3pOptions,
     tangent: Tangent,
+    predictor: np.ndarray | None,
 ) -> tuple[StepState, StepReport]:
     """:func:`step` through the system's compiled step (:mod:`~.compiled_step`)."""
-    new, report = compiled.step(state, dt, options)
+    new, report = compiled.step(state, dt, options, predictor)
     tangent.factorisations = compiled.factorisations
     if new is None:
-        reason, iterations, dq_norm, phi_norm = report
-        raise ConvergenceError(
-            t=state.t,
-            t_failed=state.t,
-            dt=dt,
-            reason=reason,
-            iterations=iterations,
-            position_change=dq_norm,
-            constraint_residual=phi_norm,
-        )
+        raise _failure(state, dt, report)
     q, qd, qdd, lam = new
     return StepState(t=state.t + dt, q=q, qd=qd, qdd=qdd, lam=lam), StepReport(
         iterations=int(report[1]),
@@ -322,15 +329,31 @@ def _advance(
     except ConvergenceError as failure:
         if depth >= options.max_halvings:
             raise
-        wasted = failure.iterations
-    else:
-        if accepted is not None:
-            accepted(end)
-        return end, report
+        return _halved(
+            system, state, dt, options, tangent, depth, accepted, failure, factorisations
+        )
+    if accepted is not None:
+        accepted(end)
+    return end, report
+
+
+def _halved(
+    system: ConstrainedSystem,
+    state: StepState,
+    dt: float,
+    options: Ali3pOptions,
+    tangent: Tangent,
+    depth: int,
+    accepted: Callable[[StepState], None] | None,
+    failure: ConvergenceError,
+    factorisations: int,
+) -> tuple[StepState, StepReport]:
+    """The step of size dt that failed (``failure``; ``factorisations`` made before it) taken
+    as two halves (:func:`_advance`)."""
     middle, first = _advance(system, state, 0.5 * dt, options, tangent, depth + 1, accepted)
     end, second = _advance(system, middle, 0.5 * dt, options, tangent, depth + 1, accepted)
     return end, StepReport(
-        iterations=wasted + first.iterations + second.iterations,
+        iterations=failure.iterations + first.iterations + second.iterations,
         factorisations=tangent.factorisations - factorisations,
         projection_iterations=first.projection_iterations + second.projection_iterations,
         halvings=1 + first.halvings + second.halvings,
@@ -351,6 +374,8 @@ def integrate(
     record_every: int = 1,
     accepted: Callable[[StepState], None] | None = None,
     t_end: float | None = None,
+    chunk_observer: Callable[[int, StepChunk, int], None] | None = None,
+    chunk_steps: int = 1,
 ) -> IntegrationResult:
     """Advance ``n_steps`` steps of ``options.dt`` from ``initial`` (the last one shortened to
     end exactly at ``t_end`` when given).
@@ -382,6 +407,14 @@ def integrate(
         the end time, s: the last step is t_end − t (at most ``options.dt``; taken as
         ``options.dt`` when within 1e-9 of it relative, so that a whole number of steps keeps
         one step size). None: n_steps full steps.
+    chunk_observer, chunk_steps
+        when given and the system has a compiled step (:mod:`~.compiled_step`), the steps are
+        taken ``chunk_steps`` at a time in one compiled call each (a chunk ends at a multiple
+        of ``chunk_steps``), and ``chunk_observer(k, chunk, j)`` is called for every step k
+        of a chunk (its :class:`~.results.StepChunk`, j the step's row in it) *in place of*
+        ``accepted`` and ``observer``. A step that fails in a chunk ends it and is taken as
+        two halves (when halvings remain) through the one-step path, whose states pass through
+        ``accepted`` and ``observer`` as usual. The steps and their iterates are the same.
 
     Returns
     -------
@@ -398,7 +431,7 @@ def integrate(
         )
     if t_end is not None and n_steps > 0:
         last = t_end - initial.t - (n_steps - 1) * options.dt
-        if not 0.0 < last <= options.dt * (1.0 + _SAME_STEP):
+        if not 0.0 < last <= options.dt * (1.0 + SAME_STEP):
             raise ValueError(
                 f"t_end = {t_end} is not within the last of {n_steps} steps of {options.dt} "
                 f"from t = {initial.t}"
@@ -429,12 +462,49 @@ def integrate(
     completed = 0
     status, failure = "completed", None
     started = time.perf_counter()
+    compiled = tangent.compiled_of(system) if chunk_observer is not None else None
+
+    def step_size(k: int, t: float) -> float:
+        if k == n_steps and t_end is not None and t_end - t < options.dt * (1.0 - SAME_STEP):
+            return t_end - t
+        return options.dt
+
     try:
-        for k in range(1, n_steps + 1):
-            dt = options.dt
-            if k == n_steps and t_end is not None and t_end - state.t < dt * (1.0 - _SAME_STEP):
-                dt = t_end - state.t
-            new_state, report = _advance(system, state, dt, options, tangent, 0, accepted)
+        k = 1
+        while k <= n_steps:
+            failed = None
+            if compiled is not None:
+                count = min(chunk_steps - (k - 1) % chunk_steps, n_steps - k + 1)
+                dts, t = np.full(count, options.dt), state.t
+                for _ in range(count - 1):
+                    t += options.dt  # the times as the one-step path sums them
+                dts[-1] = step_size(k + count - 1, t)
+                chunk, failed = compiled.steps(state, dts, options)
+                tangent.factorisations = compiled.factorisations
+                done = len(chunk)
+                for name, values in (int_stats | float_stats).items():
+                    if name != "halvings":  # no step of a chunk is halved
+                        values[k - 1 : k - 1 + done] = getattr(chunk, name)
+                for j in range(done):
+                    state, completed = chunk.state(j), k + j
+                    if record_every and completed % record_every == 0:
+                        record(state)
+                        recorded = completed
+                    chunk_observer(completed, chunk, j)
+                k += done
+                if failed is None:
+                    continue
+            dt = step_size(k, state.t)
+            if failed is None:
+                new_state, report = _advance(system, state, dt, options, tangent, 0, accepted)
+            else:  # the chunk's failed step, halved
+                error = _failure(state, dt, failed[:4])
+                if options.max_halvings < 1:
+                    raise error
+                new_state, report = _halved(
+                    system, state, dt, options, tangent, 0, accepted, error,
+                    tangent.factorisations - failed[4],
+                )  # fmt: skip
             for name in _INT_STATS:
                 int_stats[name][k - 1] = getattr(report, name)
             for name in _FLOAT_STATS:
@@ -445,6 +515,7 @@ def integrate(
                 recorded = k
             if observer is not None and k % observe_every == 0:
                 observer(k, state, report)
+            k += 1
     except ConvergenceError as error:
         status, failure = "failed", error.at_time(state.t)
     except KeyboardInterrupt:
@@ -470,7 +541,5 @@ def integrate(
     )
 
 
-#: a last step within this relative distance of Δt is a full one
-_SAME_STEP = 1e-9
 _INT_STATS = ("iterations", "factorisations", "projection_iterations", "halvings")
 _FLOAT_STATS = ("constraint_residual", "velocity_residual", "acceleration_residual")

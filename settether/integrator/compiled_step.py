@@ -31,8 +31,9 @@ from settether.integrator.compiled_calls import (
 )
 from settether.integrator.compiled_terms import CompiledPlan
 from settether.integrator.linalg import BandedLU
+from settether.integrator.results import StepChunk
 
-__all__ = ["CompiledStepper", "FAILURES"]
+__all__ = ["FAILURES", "SAME_STEP", "CompiledStepper", "compiled_step", "compiled_steps"]
 
 #: the reasons a compiled step fails, by status code (the Python step's words)
 FAILURES = {
@@ -45,6 +46,9 @@ FAILURES = {
     7: "arithmetic error: band solve failed: gbtrs info = {value:.0f}",
     8: "a kernel failed with code {value:.0f}",
 }
+#: step sizes within this relative distance of each other are the same step size (a
+#: factorisation built for one serves the other)
+SAME_STEP = 1e-9
 #: longest run of steps that start with a fresh factorisation after reuse failed (as
 #: :attr:`~.tangent.Tangent.max_backoff`)
 MAX_BACKOFF = 32
@@ -136,27 +140,21 @@ def _factorise(pattern, work, jacobian, dt, abar, lapack):
     The terms are summed entry by entry in the order M, ∂Q/∂q̇, ∂Q/∂q | ∂(M q̈)/∂q, H (as
     :class:`~.tangent.TangentPattern`). Returns gbtrf's info."""
     jp, jj, maps, ranges, pen_pos, band_flat, wp, wj, wtake, sizes = pattern
-    d_tan, W, E, P, ab, pivots, scratch = (
-        work[2],
-        work[5],
-        work[6],
-        work[7],
-        work[8],
-        work[9],
-        work[10],
-    )
+    d_tan, W, E, P = work[2], work[5], work[6], work[7]
+    ab, pivots, scratch = work[8], work[9], work[10]
     h = 0.25 * dt * dt
     weights = (1.0, -0.5 * dt, -h, h, h)  # M, dQ_dqd, dQ_dq | dMa_dq, H
     W[:] = 0.0
     E[:] = 0.0
     P[:] = 0.0
-    for term in range(5):
+    for term in range(3):
         c = weights[term]
         for j in range(ranges[term, 0], ranges[term, 1]):
-            if term < 3:
-                W[maps[j]] += c * d_tan[j]
-            else:
-                E[maps[j]] += c * d_tan[j]
+            W[maps[j]] += c * d_tan[j]
+    for term in range(3, 5):
+        c = weights[term]
+        for j in range(ranges[term, 0], ranges[term, 1]):
+            E[maps[j]] += c * d_tan[j]
     # Φ_qᵀ ᾱ Φ_q row by row of Φ_q: entry (a, b) += Φ_ka (ᾱ_k Φ_kb)
     p = 0
     for k in range(jp.size - 1):
@@ -209,15 +207,44 @@ def _project(pattern, work, lapack, jacobian, f, v, b, abar, tol, max_iterations
     return max_iterations, residual, False, 0
 
 
+@njit(cache=True)
+def _project_onto(
+    terms, b, v, sigma, tol, stalled, slot, pattern, work, lapack, jacobian, abar,
+    max_iterations, report,
+):  # fmt: skip
+    """v (in place) onto Φ_q v + b = 0 in the metric W, b from ``terms`` on the source
+    (:func:`_project`); its residual in report[slot], its solves added to report[3]. On a
+    failure report[0] and report[8] say why (``stalled``: its status) and False returns."""
+    code = evaluate(terms, work[0], b)
+    if code != 0:
+        report[0], report[8] = 8, code
+        return False
+    f = np.empty(v.size)
+    _weight_product(pattern[6], pattern[7], pattern[8], work[5], v, f)
+    iterations, residual, ok, info = _project(
+        pattern, work, lapack, jacobian, f, v, b, abar, tol, max_iterations, sigma
+    )
+    report[slot] = residual
+    report[3] += iterations
+    if info != 0:
+        report[0], report[8] = 7, info
+        return False
+    if not ok:
+        report[0], report[8] = stalled, residual
+        return False
+    return True
+
+
 # ---- the step ------------------------------------------------------------------------------
 @njit(cache=True)
 def compiled_step(
     evaluations, pattern, work, tangent_state, tangent_dt, lapack,
     q_n, qd_n, qdd_n, lam_n, step_data, dt, alpha, tolerances, limits,
-    q, qd, qdd, lam, report,
+    q, qd, qdd, lam, report, predictor,
 ):  # fmt: skip
     """One trapezoidal ALi3-P step of size ``dt`` (:func:`~.ali3p.step`), the new state
-    written into q, q̇, q̈, λ*.
+    written into q, q̇, q̈, λ*; Newton starts from ``predictor`` when it has n_q entries, else
+    from q_n + Δt q̇_n + (Δt²/2) q̈_n.
 
     ``tangent_state`` = [factorisation valid, factorisations, back-off, fresh steps due],
     ``tangent_dt`` = [Δt of the factorisation]; ``tolerances`` = [position, constraint,
@@ -251,10 +278,13 @@ def compiled_step(
     c2 = 4.0 / (dt * dt)
     qd_hat = -c1 * q_n - qd_n
     qdd_hat = -c2 * q_n - (4.0 / dt) * qd_n - qdd_n
-    q[:] = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
+    if predictor.size == n_q:
+        q[:] = predictor
+    else:
+        q[:] = q_n + dt * qd_n + (0.5 * dt * dt) * qdd_n
     lam[:] = lam_n
     valid = tangent_state[0] != 0
-    if tangent_dt[0] != dt:
+    if not abs(dt - tangent_dt[0]) <= SAME_STEP * dt:  # not built for this step size
         valid = False
     elif tangent_state[3] > 0:
         tangent_state[3] -= 1
@@ -359,43 +389,82 @@ def compiled_step(
         tangent_state[3] = tangent_state[2]
         tangent_state[2] = min(2 * tangent_state[2], MAX_BACKOFF)
     abar = h * alpha
-    # velocities onto Φ_q q̇ + Φ_t = 0, accelerations onto Φ_q q̈ + γ = 0, in the metric W
-    code = evaluate(time_terms, s, d_time)
-    if code != 0:
-        report[0], report[8] = 8, code
-        report[2] = tangent_state[1] - factorisations
-        return
-    _weight_product(pattern[6], pattern[7], pattern[8], work[5], qd, y)
-    n_velocity, velocity_residual, ok, info = _project(
-        pattern, work, lapack, jacobian, y.copy(), qd, d_time, abar, tolerances[2], limits[1],
-        sigma_v,
-    )  # fmt: skip
-    report[5] = velocity_residual
-    if info != 0 or not ok:
-        report[0], report[8] = (7, info) if info != 0 else (4, velocity_residual)
+    report[3] = 0
+    # velocities onto Φ_q q̇ + Φ_t = 0, then accelerations onto Φ_q q̈ + γ = 0, in the metric W
+    if not _project_onto(
+        time_terms, d_time, qd, sigma_v, tolerances[2], 4, 5,
+        pattern, work, lapack, jacobian, abar, limits[1], report,
+    ):  # fmt: skip
         report[2] = tangent_state[1] - factorisations
         return
     _load(s, n_q, n_c, q, qd, qdd, lam)
-    code = evaluate(acceleration_terms, s, d_acc)
-    if code != 0:
-        report[0], report[8] = 8, code
-        report[2] = tangent_state[1] - factorisations
-        return
-    _weight_product(pattern[6], pattern[7], pattern[8], work[5], qdd, y)
-    n_acceleration, acceleration_residual, ok, info = _project(
-        pattern, work, lapack, jacobian, y.copy(), qdd, d_acc, abar, tolerances[3], limits[1],
-        sigma_a,
+    ok = _project_onto(
+        acceleration_terms, d_acc, qdd, sigma_a, tolerances[3], 5, 6,
+        pattern, work, lapack, jacobian, abar, limits[1], report,
     )  # fmt: skip
-    report[6] = acceleration_residual
     report[2] = tangent_state[1] - factorisations
-    report[3] = n_velocity + n_acceleration
-    if info != 0 or not ok:
-        report[0], report[8] = (7, info) if info != 0 else (5, acceleration_residual)
+    if not ok:
         return
     report[0] = 0
 
 
+@njit(cache=True)
+def _power(evaluation, s, d, v, sign):
+    """sign · vᵀ Q for the forces Q of ``evaluation`` on the source ``s`` (0 without one)."""
+    if d.size == 0:
+        return 0.0
+    evaluate(evaluation, s, d)
+    total = 0.0
+    for i in range(v.size):
+        total += v[i] * d[i]
+    return sign * total
+
+
+@njit(cache=True)
+def compiled_steps(
+    evaluations, power_terms, pattern, work, tangent_state, tangent_dt, lapack,
+    q0, qd0, qdd0, lam0, step_data, dts, alpha, tolerances, limits,
+    Q, QD, QDD, LAM, reports, powers,
+):  # fmt: skip
+    """Steps k = 0 … K − 1 of sizes ``dts`` (K,) from (q0, q̇0, q̈0, λ0), one
+    :func:`compiled_step` each, their states written into the rows of Q, QD, QDD, LAM, their
+    reports into ``reports`` (K, 9); stops at the first step that fails. ``powers`` (K, 3) ←
+    per step the drive's λ*ᵀΦ_t and the external forces' q̇ᵀQ_ext at its end, and the damping's
+    −q̇ᵀQ_d(q̇) at its mid-step velocity q̇_{n+½} = (q̇_n + q̇_{n+1})/2 (the trapezoidal
+    rule's dissipation). Returns the number of steps completed."""
+    external, damping = power_terms
+    n_q, n_c = q0.size, lam0.size
+    s, d_time = work[0], work[3]
+    d_external, d_damping = work[26], work[27]
+    middle = np.empty(n_q)
+    for k in range(dts.size):
+        if k == 0:
+            q_n, qd_n, qdd_n, lam_n = q0, qd0, qdd0, lam0
+        else:
+            q_n, qd_n, qdd_n, lam_n = Q[k - 1], QD[k - 1], QDD[k - 1], LAM[k - 1]
+        compiled_step(
+            evaluations, pattern, work, tangent_state, tangent_dt, lapack,
+            q_n, qd_n, qdd_n, lam_n, step_data[k], dts[k], alpha, tolerances, limits,
+            Q[k], QD[k], QDD[k], LAM[k], reports[k], middle[:0],
+        )  # fmt: skip
+        if reports[k, 0] != 0:
+            return k
+        drive = 0.0
+        for i in range(n_c):
+            drive += LAM[k, i] * d_time[i]
+        _load(s, n_q, n_c, Q[k], QD[k], QDD[k], LAM[k])
+        powers[k, 0] = drive
+        powers[k, 1] = _power(external, s, d_external, QD[k], 1.0)
+        for i in range(n_q):
+            middle[i] = 0.5 * (qd_n[i] + QD[k, i])
+        s[n_q : 2 * n_q] = middle
+        powers[k, 2] = _power(damping, s, d_damping, middle, -1.0)
+    return dts.size
+
+
 # ---- the Python side -------------------------------------------------------------------------
+#: the ``predictor`` argument of :func:`compiled_step` that asks for the Taylor predictor
+_NO_PREDICTOR = np.zeros(0)
 #: the tangent's terms in the order they are summed, and their weights' meaning (f_q above)
 TERM_ORDER = ("M", "dQ_dqd", "dQ_dq", "dMa_dq", "H")
 
@@ -451,6 +520,7 @@ class CompiledStepper:
             plan.residual.packed(), plan.tangent.packed(),
             plan.constraint_time_derivative.packed(), plan.acceleration_terms.packed(),
         )  # fmt: skip
+        self._power_terms = (plan.external_forces.packed(), plan.damping_forces.packed())
         source = np.zeros(lay.size)
         source[lay.constant :] = plan.constants
         u = union.size
@@ -462,6 +532,7 @@ class CompiledStepper:
             vector(n_c), vector(n_c), vector(n), vector(n), vector(n),
             vector(n), vector(n), vector(n), vector(n), vector(n_c), vector(n),
             vector(n_c), vector(n_c), vector(n_c),
+            vector(plan.external_forces.size), vector(plan.damping_forces.size),
         )  # fmt: skip
         self._lapack = np.array([lapack_address("dgbtrf"), lapack_address("dgbtrs")])
         #: [factorisation valid, factorisations, back-off, fresh steps due]
@@ -480,6 +551,11 @@ class CompiledStepper:
         """Ask for a new factorisation at the next step."""
         self._tangent_state[0] = 0
 
+    def forget_projections(self) -> None:
+        """Start the next projections from zero multipliers."""
+        self._work[23][:] = 0.0
+        self._work[24][:] = 0.0
+
     def _settings(self, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(α per constraint, tolerances, limits) of ``options`` as the compiled step takes
         them (kept for the last options object seen)."""
@@ -496,10 +572,11 @@ class CompiledStepper:
             self._options = (options, (alpha, tolerances, limits))
         return self._options[1]
 
-    def step(self, state, dt: float, options) -> tuple:
-        """One step of size ``dt`` from ``state`` (:func:`~.ali3p.step`): the new (q, q̇, q̈,
-        λ*) and the step's report (:func:`compiled_step`), or a failure: (None, (reason,
-        iterations, last max|Δq|, max|Φ|))."""
+    def step(self, state, dt: float, options, predictor: np.ndarray | None = None) -> tuple:
+        """One step of size ``dt`` from ``state`` (:func:`~.ali3p.step`, Newton from
+        ``predictor`` when given): the new (q, q̇, q̈, λ*) and the step's report
+        (:func:`compiled_step`), or a failure: (None, (reason, iterations, last max|Δq|,
+        max|Φ|))."""
         alpha, tolerances, limits = self._settings(options)
         q, qd, qdd = np.empty_like(state.q), np.empty_like(state.q), np.empty_like(state.q)
         lam = np.empty_like(state.lam)
@@ -509,9 +586,45 @@ class CompiledStepper:
             self._tangent_dt, self._lapack, state.q, state.qd, state.qdd, state.lam,
             self.plan.step_data(state.t + dt), dt, alpha, tolerances, limits,
             q, qd, qdd, lam, report,
+            _NO_PREDICTOR if predictor is None else np.ascontiguousarray(predictor, dtype=float),
         )  # fmt: skip
         status = int(report[0])
         if status:
             reason = FAILURES[status].format(value=report[8])
             return None, (reason, int(report[1]), float(report[7]), float(report[4]))
         return (q, qd, qdd, lam), report.copy()
+
+    def steps(self, state, dts: np.ndarray, options) -> tuple[StepChunk, tuple | None]:
+        """Steps of sizes ``dts`` from ``state`` in one compiled call (:func:`compiled_steps`):
+        the :class:`~.results.StepChunk` of those completed, and the failure of the first that
+        failed (as :meth:`step`'s, and the factorisations it made), or None."""
+        alpha, tolerances, limits = self._settings(options)
+        count, n_q, n_c = dts.size, state.q.size, state.lam.size
+        Q, QD, QDD = np.empty((count, n_q)), np.empty((count, n_q)), np.empty((count, n_q))
+        LAM, reports, powers = np.empty((count, n_c)), np.zeros((count, 9)), np.zeros((count, 3))
+        t, time = np.empty(count), state.t
+        for j, dt in enumerate(dts):
+            time = time + float(dt)  # as the one-step path sums them
+            t[j] = time
+        data = np.array([self.plan.step_data(end) for end in t])
+        done = compiled_steps(
+            self._evaluations, self._power_terms, self._pattern, self._work,
+            self._tangent_state, self._tangent_dt, self._lapack, state.q, state.qd, state.qdd,
+            state.lam, data, np.ascontiguousarray(dts, dtype=float), alpha, tolerances,
+            limits, Q, QD, QDD, LAM, reports, powers,
+        )  # fmt: skip
+        chunk = StepChunk(
+            t=t[:done], q=Q[:done], qd=QD[:done], qdd=QDD[:done], lam=LAM[:done],
+            iterations=reports[:done, 1].astype(np.int64),
+            factorisations=reports[:done, 2].astype(np.int64),
+            projection_iterations=reports[:done, 3].astype(np.int64),
+            constraint_residual=reports[:done, 4], velocity_residual=reports[:done, 5],
+            acceleration_residual=reports[:done, 6], drive_power=powers[:done, 0],
+            external_power=powers[:done, 1], damping_power=powers[:done, 2],
+        )  # fmt: skip
+        if done == count:
+            return chunk, None
+        report = reports[done]
+        reason = FAILURES[int(report[0])].format(value=report[8])
+        failed = (reason, int(report[1]), float(report[7]), float(report[4]), int(report[2]))
+        return chunk, failed

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -11,6 +12,7 @@ __all__ = [
     "ConvergenceError",
     "IntegrationResult",
     "RunStatistics",
+    "StepChunk",
     "StepReport",
     "StepState",
 ]
@@ -57,6 +59,44 @@ class StepReport:
     velocity_residual: float
     #: max|Φ_q q̈ + Φ̇_q q̇ + Φ̇_t| after the acceleration projection
     acceleration_residual: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepChunk:
+    """Consecutive steps taken in one compiled call (:meth:`~.compiled_step.CompiledStepper.
+    steps`): per step (rows) its end state, its report's entries and the powers of the energy
+    balance. Arrays (K,) or (K, n), owned by the chunk."""
+
+    #: times at the steps' ends, s
+    t: np.ndarray
+    #: coordinates, velocities, accelerations and multipliers λ* at the steps' ends
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    lam: np.ndarray
+    #: the steps' :class:`StepReport` entries (no step of a chunk is halved)
+    iterations: np.ndarray
+    factorisations: np.ndarray
+    projection_iterations: np.ndarray
+    constraint_residual: np.ndarray
+    velocity_residual: np.ndarray
+    acceleration_residual: np.ndarray
+    #: λ*ᵀΦ_t at the step's end: the power of the rheonomic constraints' reactions, W
+    drive_power: np.ndarray
+    #: q̇ᵀQ_ext at the step's end: the power of the external forces, W
+    external_power: np.ndarray
+    #: −q̇ᵀQ_d at the step's mid-step velocity (q̇_n + q̇_{n+1})/2: the dissipation rate whose
+    #: product with the step size is the trapezoidal rule's dissipation over the step, W
+    damping_power: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    def state(self, j: int) -> StepState:
+        """The end state of step j of the chunk."""
+        return StepState(
+            t=float(self.t[j]), q=self.q[j], qd=self.qd[j], qdd=self.qdd[j], lam=self.lam[j]
+        )
 
 
 class ConvergenceError(RuntimeError):
@@ -129,6 +169,15 @@ class RunStatistics:
     acceleration_residual: np.ndarray
     #: wall-clock time of the stepping loop, s
     wall_time: float
+    #: error-controlled runs only (:mod:`~.adaptive`; None for fixed steps): the size of every
+    #: completed step, s
+    step_sizes: np.ndarray | None = None
+    #: ... its local error estimate, units of the measured coordinates
+    local_errors: np.ndarray | None = None
+    #: ... the attempts rejected before it for their local error
+    rejected_error: np.ndarray | None = None
+    #: ... and those Newton could not complete
+    rejected_newton: np.ndarray | None = None
 
     @property
     def steps(self) -> int:
@@ -161,6 +210,23 @@ class RunStatistics:
             "halved_steps": int(np.count_nonzero(self.halvings)),
             "wall_time": self.wall_time,
             **worst,
+            **self._adaptive_summary(),
+        }
+
+    def _adaptive_summary(self) -> dict[str, float]:
+        """The step-size statistics of an error-controlled run (empty for fixed steps)."""
+        if self.step_sizes is None:
+            return {}
+        dt = self.step_sizes
+        return {
+            "adaptive": True,
+            "dt_min": float(dt.min(initial=np.inf)) if self.steps else math.nan,
+            "dt_max": float(dt.max(initial=0.0)) if self.steps else math.nan,
+            "dt_mean": float(dt.mean()) if self.steps else math.nan,
+            "max_local_error": float(self.local_errors.max(initial=0.0)),
+            "rejected_steps": int(self.rejected_error.sum() + self.rejected_newton.sum()),
+            "rejected_for_error": int(self.rejected_error.sum()),
+            "rejected_for_newton": int(self.rejected_newton.sum()),
         }
 
 

@@ -7,13 +7,13 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from settether.integrator.compiled_step import CompiledStepper
+from settether.integrator.compiled_step import SAME_STEP, CompiledStepper
 from settether.integrator.compiled_terms import CompiledTerms
 from settether.integrator.linalg import BandedLU, factorise
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.terms import StepTerms, csr
 
-__all__ = ["Tangent", "TangentPattern"]
+__all__ = ["SAME_STEP", "Tangent", "TangentPattern"]
 
 
 def is_present(matrix: sp.spmatrix, n: int) -> bool:
@@ -204,6 +204,12 @@ class Tangent:
             self._compiled = (system, None if plan is None else CompiledStepper(plan))
         return self._compiled[1]
 
+    def built_for(self, dt: float) -> bool:
+        """Whether the factorisation was built for the step size ``dt`` (to round-off: within
+        :data:`SAME_STEP` relative; an error-controlled run repeats a step size up to the
+        rounding of the times it lands on)."""
+        return self.dt is not None and abs(dt - self.dt) <= SAME_STEP * dt
+
     def reject_reuse(self) -> None:
         """A factorisation kept from an earlier step failed: start the next steps (1, 2, 4, …
         of them, doubling on every failure) with a fresh one."""
@@ -220,6 +226,12 @@ class Tangent:
             self._fresh_steps -= 1
             return True
         return False
+
+    def forget_projections(self) -> None:
+        """Start the next projections from zero multipliers (not from the last ones)."""
+        self.sigma_v = self.sigma_a = None
+        if self._compiled is not None and self._compiled[1] is not None:
+            self._compiled[1].forget_projections()
 
     def invalidate(self) -> None:
         """Ask for a new factorisation at the next use."""

@@ -24,12 +24,15 @@ the co-rotational inertia force is the exact Lagrangian one, MODEL.md §4).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from settether.integrator.results import StepChunk
 from settether.model.system import TetherSystem
 from settether.results import Recorder
 
-__all__ = ["OutputTracker"]
+__all__ = ["OutputTracker", "stop_times"]
 
 
 class OutputTracker:
@@ -47,7 +50,11 @@ class OutputTracker:
         Times of the centreline snapshots, s; each is taken at the first state within half a
         step of it.
     dt
-        The time step, s (for the snapshot window).
+        The time step, s (for the snapshot window); of an error-controlled run, its smallest
+        step Δt_min (its steps land on the snapshot and output times).
+    interval
+        Store the states at the multiples of this interval instead, s (the first state within
+        dt/2 of each): an error-controlled run's output grid; None: every ``every`` steps.
     """
 
     def __init__(
@@ -58,11 +65,15 @@ class OutputTracker:
         every: int,
         snapshot_times: tuple[float, ...],
         dt: float,
+        interval: float | None = None,
     ) -> None:
         self.system = system
         self.recorder = recorder
         self.every = every
         self.dt = dt
+        self.interval = interval
+        #: the next output time of the ``interval`` grid, s
+        self._next_store = 0.0
         self._pending = sorted(snapshot_times)
         self.dissipated = 0.0
         self.drive_work = 0.0
@@ -75,6 +86,8 @@ class OutputTracker:
         self._parts: list[tuple[float, np.ndarray, float, float]] = []
         #: step number of the last stored state
         self.stored_step = -1
+        #: the twists of the chunk being observed (:meth:`advance_chunk`)
+        self._chunk_twists = np.zeros(0)
 
     def _powers(self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float):
         s = self.system
@@ -85,6 +98,7 @@ class OutputTracker:
         self._raw_twist = self._twist = self.system.twist(q)
         self._last = self._powers(q, qd, lam, t)
         self.store(0, t, q, qd)
+        self._store_due(0, t)  # the interval grid's next output time after t
         self._take_snapshots(t, q)
 
     def accept(self, t: float, q: np.ndarray, qd: np.ndarray, lam: np.ndarray) -> None:
@@ -108,9 +122,40 @@ class OutputTracker:
         raw = self.system.twist(q)
         self._twist += float(np.angle(np.exp(1j * (raw - self._raw_twist))))
         self._raw_twist = raw
-        if k % self.every == 0:
+        if self._store_due(k, t):
             self.store(k, t, q, qd, residual)
         self._take_snapshots(t, q)
+
+    def advance_chunk(self, k: int, chunk: StepChunk, j: int) -> None:
+        """Observe step k, row j of a chunk taken in one compiled call
+        (:class:`~settether.integrator.results.StepChunk`): the integrals as :meth:`advance`
+        takes them, from the chunk's powers (its dissipation already at the mid-step
+        velocity); stored and snapshot when due."""
+        if j == 0:  # the chunk's twists at once
+            self._chunk_twists = self.system.twist(chunk.q)
+        t0, _, w0, e0 = self._last
+        t = float(chunk.t[j])
+        h = t - t0
+        w, e = float(chunk.drive_power[j]), float(chunk.external_power[j])
+        self.dissipated += h * float(chunk.damping_power[j])
+        self.drive_work += 0.5 * h * (w0 + w)
+        self.external_work += 0.5 * h * (e0 + e)
+        self._last = (t, chunk.qd[j], w, e)
+        raw = float(self._chunk_twists[j])
+        self._twist += float(np.angle(np.exp(1j * (raw - self._raw_twist))))
+        self._raw_twist = raw
+        if self._store_due(k, t):
+            self.store(k, t, chunk.q[j], chunk.qd[j], float(chunk.constraint_residual[j]))
+        self._take_snapshots(t, chunk.q[j])
+
+    def _store_due(self, k: int, t: float) -> bool:
+        """Whether step k, reaching t, is stored (and, on the interval grid, the next due)."""
+        if self.interval is None:
+            return k % self.every == 0
+        if t < self._next_store - 0.5 * self.dt:
+            return False
+        self._next_store = (math.floor((t + 0.5 * self.dt) / self.interval) + 1) * self.interval
+        return True
 
     def store(
         self, k: int, t: float, q: np.ndarray, qd: np.ndarray, residual: float | None = None
@@ -146,3 +191,15 @@ class OutputTracker:
         """The centreline, root to tip, (n·(stations − 1) + 1, 3), global, m."""
         points = self.system.centreline(q)
         return np.vstack([points[0], points[1:, 1:].reshape(-1, 3)])
+
+
+def stop_times(scenario) -> list[float]:
+    """The times an error-controlled run of ``scenario`` lands on, s: its output grid (the
+    multiples of ``output.every`` · ``solver.dt``), snapshot and frame times before t_end."""
+    t_end, output = scenario.solver.t_end, scenario.output
+    interval = output.every * scenario.solver.dt
+    times = [j * interval for j in range(1, math.ceil(t_end / interval))]
+    if output.frame_interval > 0.0:
+        frames = math.ceil(t_end / output.frame_interval)
+        times += [j * output.frame_interval for j in range(1, frames)]
+    return times + [t for t in output.snapshot_times if t < t_end]

@@ -23,7 +23,7 @@ import scipy.sparse as sp
 from derivation.kernels import KERNEL_NAMES
 from settether.model import contactor, drive
 from settether.model.compiled_plan import tether_plan
-from settether.model.layout import SECTION, BlockPattern, Layout
+from settether.model.layout import SECTION, BlockPattern, Layout, displacement_slots
 from settether.scenario import Scenario
 
 __all__ = ["TetherSystem"]
@@ -72,6 +72,27 @@ class TetherSystem:
         self._drag = scenario.drag.enabled
         #: the compiled step's plan, once built: (plan or None,)
         self._plan: tuple | None = None
+
+    @property
+    def length_coordinates(self) -> np.ndarray:
+        """Indices into q of the coordinates that are lengths, m: the section points and the
+        displacement amplitudes (:meth:`~settether.model.layout.Layout.length_coordinates`);
+        the unit vectors u, v, w, the slopes and the twists are dimensionless."""
+        return self.layout.length_coordinates(displacement_slots(self.kernels.config.modes))
+
+    @property
+    def error_scale(self) -> np.ndarray:
+        """Weights of the coordinates' local errors in an error-controlled run
+        (:class:`~settether.integrator.adaptive.StepControl`): 1 for the lengths, m
+        (:attr:`length_coordinates`), 0 for the unit vectors, slopes and twists. Weighted by
+        the substructure length instead (the arm of a frame's rotation), the estimate sees the
+        ringing of the fast modes the steps do not resolve (the sections' rotation about the
+        tether axis: u, w, η_t, ζ), which the trapezoidal rule (ρ∞ = 1) keeps nearly undamped
+        once a change of Δt has excited it: on set30-super-n6 at 1e-5 m the steps fell to
+        0.03 s after 60 s and stayed there, where the points measured alone took 0.25 s."""
+        scale = np.zeros(self.n_coordinates)
+        scale[self.length_coordinates] = 1.0
+        return scale
 
     # ---- helpers -------------------------------------------------------------------------
     def _scatter(self, local: np.ndarray) -> np.ndarray:
@@ -247,17 +268,23 @@ class TetherSystem:
         """Global position of the disk's centre, (3,), m."""
         return self.centre_map @ q[self.layout.tip]
 
-    def twist(self, q: np.ndarray) -> float:
+    def twist(self, q: np.ndarray) -> float | np.ndarray:
         """Rotation of the last section about the axis relative to the first, wrapped to
         (−π, π], rad: atan2(½(u_0·w_n − w_0·u_n), ½(u_0·u_n + w_0·w_n)), the swing-free
-        measure (a rotation φ about v maps u to u cos φ − w sin φ and w to w cos φ + u sin φ,
+        measure, for one q (n_q,) or stacked states (..., n_q) (a rotation φ about v maps u to
+        u cos φ − w sin φ and w to w cos φ + u sin φ,
         so both arguments are exact for a pure twist; a bending swing of the tip section enters
         them only at second order). The ANCF reference measures the same
         (:meth:`reference.tether.Beam.twist`)."""
         lay = self.layout
-        p0, pn = q[lay.section(0)], q[lay.tip]
-        u0, w0, un, wn = p0[3:6], p0[9:12], pn[3:6], pn[9:12]
-        return float(np.arctan2(0.5 * (u0 @ wn - w0 @ un), 0.5 * (u0 @ un + w0 @ wn)))
+        p0, pn = q[..., lay.section(0)], q[..., lay.tip]
+        u0, w0, un, wn = p0[..., 3:6], p0[..., 9:12], pn[..., 3:6], pn[..., 9:12]
+
+        def dot(a, b):  # row by row (a @ b for one state: 1 µs, a sum over an axis: 5 µs)
+            return a @ b if a.ndim == 1 else np.einsum("...i,...i->...", a, b)
+
+        twist = np.arctan2(0.5 * (dot(u0, wn) - dot(w0, un)), 0.5 * (dot(u0, un) + dot(w0, wn)))
+        return float(twist) if np.ndim(twist) == 0 else twist
 
     def centreline(self, q: np.ndarray) -> np.ndarray:
         """Centreline points of every substructure at the kernels' stations, (n, n_plot, 3),

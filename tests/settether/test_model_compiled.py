@@ -4,21 +4,30 @@ symbolic sparsity of the constraints, and its steps are the Python step's, decis
 decision, to round-off.
 """
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from derivation.kernels import constraint_residuals
 from settether import api
-from settether.integrator import ConvergenceError, Tangent, consistent_initial_state, step
+from settether.integrator import (
+    ConvergenceError,
+    Tangent,
+    consistent_initial_state,
+    integrate,
+    step,
+)
 from settether.integrator.compiled_step import CompiledStepper, evaluate
 from settether.integrator.compiled_terms import CompiledTerms
+from settether.model import run as run_module
 from settether.model.config import integrator_options
 from settether.model.layout import SECTION
 from settether.model.run import build_system
-
-#: round-off agreement, relative to each output's largest entry
-RTOL = 1e-12
+from settether.model.run import run as model_run
+from tests.support.agreement import close
 
 
 @pytest.fixture(scope="module")
@@ -39,11 +48,6 @@ def case():
     system, q0 = build_system(scenario)
     options = integrator_options(scenario, system, q0)
     return scenario, system, q0, options
-
-
-def close(got, want):
-    scale = max(np.abs(want).max(), np.finfo(float).tiny)
-    assert np.abs(got - want).max() <= RTOL * scale, np.abs(got - want).max() / scale
 
 
 def source_of(plan, q, qd, qdd, lam, t):
@@ -72,11 +76,22 @@ def test_plan_evaluations_equal_the_fused_terms(case):
     reduced.data = d[n_q + n_c :]
     close(reduced.toarray(), system.constraint_jacobian(q, t).toarray())
 
+    # the tangent's terms on their structural patterns: the dropped entries are zero here too
     d = np.zeros(plan.tangent.size)
     assert evaluate(tangent, s, d) == 0
-    for name, values in system.tangent_terms(q, qd, qdd, t, lam).items():
+    dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
+    expected = {
+        "M": system.mass(q),
+        "dQ_dq": dQ_dq,
+        "dQ_dqd": dQ_dqd,
+        "dMa_dq": system.mass_product_jacobian(q, qdd),
+        "H": system.constraint_hessian_product(q, t, lam),
+    }
+    for name, matrix in expected.items():
         term = plan.tangent_terms[name]
-        close(d[term.offset : term.offset + term.nnz], values)
+        values = d[term.offset : term.offset + term.nnz]
+        got = sp.csr_matrix((values, term.indices, term.indptr), shape=matrix.shape)
+        close(got.toarray(), matrix.toarray())
 
     d = np.zeros(n_c)
     assert evaluate(time_terms, s, d) == 0
@@ -148,9 +163,7 @@ def test_compiled_steps_equal_the_python_steps(case):
 def test_a_failing_compiled_step_fails_as_the_python_step(case):
     scenario, system, q0, options = case
     initial = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
-    strict = options.__class__(
-        **{**{k: getattr(options, k) for k in options.__dataclass_fields__}, "max_iterations": 1}
-    )
+    strict = dataclasses.replace(options, max_iterations=1)
     failures = []
     for target in (system, FusedOnly(system)):
         with pytest.raises(ConvergenceError) as failure:
@@ -158,3 +171,37 @@ def test_a_failing_compiled_step_fails_as_the_python_step(case):
         failures.append((failure.value.reason, failure.value.iterations))
     assert failures[0] == failures[1]
     assert failures[0][0] == "Newton did not converge"
+
+
+def test_a_run_in_compiled_chunks_equals_the_run_step_by_step(monkeypatch):
+    """The bent tether (n = 3) spun up with the drag on, from a deflected start whose first
+    steps fail Newton and are halved (the one-step path inside the chunks): the chunked run
+    (powers and twist from the compiled call) stores the same states and the same integrals
+    as the run taking every step through the one-step path and the tracker's per-step
+    observers, to round-off. (Both take the same compiled steps: a failing step's fate is
+    sensitive to round-off, the Python step's sums would decide some halvings otherwise.)"""
+    overrides = [
+        "deviation.kind=deflection", "ffrf.substructures=3", "drag.enabled=true",
+        "drag.force_per_length=1e-3", "solver.t_end=2", "output.every=3",
+        "output.snapshot_times=[0.5, 1.3]", "output.frame_interval=0.4",
+    ]  # fmt: skip
+    scenario = api.load("quick", overrides)
+    chunked = model_run(scenario)
+
+    def one_step_at_a_time(*args, chunk_observer, chunk_steps, **kwargs):
+        return integrate(*args, **kwargs)
+
+    monkeypatch.setattr(run_module, "integrate", one_step_at_a_time)
+    stepwise = model_run(scenario)
+    assert chunked.status == stepwise.status == "completed"
+    assert chunked.statistics["halved_steps"] == stepwise.statistics["halved_steps"] > 0
+    np.testing.assert_array_equal(chunked.time, stepwise.time)
+    np.testing.assert_allclose(chunked.contactor_position, stepwise.contactor_position, atol=1e-11)
+    np.testing.assert_allclose(chunked.twist, stepwise.twist, atol=1e-12)
+    for name in ("dissipated_energy", "drive_work", "external_work", "kinetic_energy"):
+        got, want = getattr(chunked, name), getattr(stepwise, name)
+        assert np.abs(got - want).max() <= 1e-9 * np.abs(want).max(), name
+    assert np.abs(chunked.external_work).max() > 0 and np.abs(chunked.drive_work).max() > 0
+    np.testing.assert_array_equal(chunked.snapshot_times, stepwise.snapshot_times)
+    np.testing.assert_allclose(chunked.snapshots, stepwise.snapshots, atol=1e-11)
+    assert chunked.energy_balance_error <= chunked.energy_balance_bound
