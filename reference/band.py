@@ -1,11 +1,11 @@
 """A fixed sparsity pattern held in LAPACK band storage under a bandwidth-reducing ordering,
-factorised by band LU with partial pivoting (LAPACK dgbtrf/dgbtrs, Anderson et al., LAPACK
-Users' Guide, 3rd ed., SIAM 1999, §5.3.2).
+factorised by band LU with partial pivoting (LAPACK dgbtrf, Anderson et al., LAPACK Users'
+Guide, 3rd ed., SIAM 1999, §5.3.2; the substitutions are compiled in :mod:`reference.kernels`).
 
 The ANCF chain couples only neighbouring nodes, so once the unknowns are ordered node by node
 its Newton matrix is banded: the factorisation costs O(n k²) for half-bandwidth k instead of a
-general sparse LU's analysis and fill-in work, and the assembly is one ``bincount`` into the
-band array, with no sparse-matrix object built.
+general sparse LU's analysis and fill-in work, and the entries are added straight into the
+band array at their precomputed positions, with no sparse-matrix object built.
 """
 
 from __future__ import annotations
@@ -17,30 +17,25 @@ __all__ = ["BandPattern", "BandLU"]
 
 
 class BandLU:
-    """The band LU factors of a permuted matrix; :meth:`solve` works in the original order."""
+    """The band LU factors of a permuted matrix (LAPACK storage), solved by
+    :func:`reference.kernels.turned_band_solve` in the original order."""
 
-    def __init__(self, lu: np.ndarray, pivots: np.ndarray, pattern: BandPattern) -> None:
-        self._lu, self._pivots, self._pattern = lu, pivots, pattern
-
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """x with A x = rhs (A the matrix that was factorised)."""
-        p = self._pattern
-        y, info = lapack.dgbtrs(self._lu, p.kl, p.ku, rhs[p.order], self._pivots)
-        if info != 0:
-            raise ValueError(f"dgbtrs: illegal argument {-info}")
-        x = np.empty_like(y)
-        x[p.order] = y
-        return x
+    def __init__(self, factors: np.ndarray, pivots: np.ndarray, pattern: BandPattern) -> None:
+        #: L and U in band storage (rows × n, Fortran order) as dgbtrf leaves them
+        self.factors = factors
+        #: the row interchanges, 0-based
+        self.pivots = pivots
+        #: the pattern that was factorised (bandwidths and the permutation)
+        self.pattern = pattern
 
 
 class BandPattern:
-    """Sum of COO pieces with fixed (row, column) lists, assembled into LAPACK band storage of
-    the matrix permuted by ``order``.
+    """Sum of COO pieces with fixed (row, column) lists in LAPACK band storage of the matrix
+    permuted by ``order``: where each entry goes (``positions``), filled by the caller.
 
     Parameters
     ----------
-    pieces : (rows, cols) index arrays, one pair per piece, in the order ``assemble`` takes
-        their data.
+    pieces : (rows, cols) index arrays, one pair per piece, in the order of ``positions``.
     n : matrix size (square).
     order : the permutation: position k of the banded matrix holds unknown ``order[k]``.
     """
@@ -61,13 +56,14 @@ class BandPattern:
         self.rows = 2 * self.kl + self.ku + 1
         self.n = n
         # entry (i, j) sits at band row kl + ku + i − j of column j (column-major storage)
-        self._flat = j * self.rows + self.kl + self.ku + i - j
+        flat = j * self.rows + self.kl + self.ku + i - j
+        #: per piece, the flat positions in the band storage of its entries
+        self.positions = np.split(flat, np.cumsum([np.size(r) for r, _ in pieces])[:-1])
 
-    def assemble(self, data: list[np.ndarray]) -> np.ndarray:
-        """The band storage (rows × n, Fortran order) of Σ_pieces COO(data_k)."""
-        values = np.concatenate([np.asarray(d, dtype=float).ravel() for d in data])
-        flat = np.bincount(self._flat, weights=values, minlength=self.rows * self.n)
-        return flat.reshape(self.n, self.rows).T
+    def storage(self) -> np.ndarray:
+        """A zero band storage (rows × n, Fortran order); ``storage().reshape(-1, order="F")``
+        is its flat view, which the positions index."""
+        return np.zeros((self.rows, self.n), order="F")
 
     def factor(self, band: np.ndarray) -> BandLU:
         """Band LU with partial pivoting of an assembled matrix.

@@ -87,13 +87,14 @@ class Drive:
         # R(θ) = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ (Rodrigues): its basis, and that of
         # the driven columns R X, R Z
         basis = np.array([np.eye(3), cross, np.outer(a, a)])
-        object.__setattr__(self, "_basis", basis)
+        #: the rotations' basis (I, [a]×, a aᵀ), (3, 3, 3)
+        object.__setattr__(self, "basis", basis)
         object.__setattr__(self, "_columns", np.concatenate([basis[:, :, 0], basis[:, :, 2]], 1))
 
     def turn(self, angle: float) -> np.ndarray:
         """The rotation by ``angle`` (rad) about the axis."""
         c, s = math.cos(angle), math.sin(angle)
-        eye, cross, aa = self._basis
+        eye, cross, aa = self.basis
         return c * eye + s * cross + (1.0 - c) * aa
 
     def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -103,11 +104,11 @@ class Drive:
         # R, dR/dθ, d²R/dθ² in the basis (I, [a]×, a aᵀ), applied to X and Z
         coefficients = np.array([[c, s, 1.0 - c], [-s, c, s], [-c, -s, c]])
         R, dR, d2R = coefficients @ self._columns
-        zero = np.zeros(3)
-        g = np.concatenate([zero, R])
-        gd = np.concatenate([zero, dR * w])
-        gdd = np.concatenate([zero, d2R * (w * w) + dR * wd])
-        return g, gd, gdd
+        g = np.zeros((3, 9))  # rows g, ġ, g̈; r_0 = 0
+        g[0, 3:] = R
+        g[1, 3:] = dR * w
+        g[2, 3:] = d2R * (w * w) + dR * wd
+        return g[0], g[1], g[2]
 
 
 def straight_coordinates(n_el: int, length: float) -> np.ndarray:
@@ -161,14 +162,19 @@ class CorotatedLU:
         #: rows giving Σ s_f·s and Σ a·(s_f × s) = Σ (a × s_f)·s from the slopes s of q
         self._fit = np.array([normal.ravel(), np.cross(a, normal).ravel()])
 
+    @property
+    def arguments(self) -> tuple:
+        """The arguments of :func:`reference.kernels.turned_band_solve` before q."""
+        lu, pattern = self._lu, self._lu.pattern
+        return (
+            lu.factors, lu.pivots, pattern.kl, pattern.ku, pattern.order, self._fit,
+            self._slopes, self._drive.basis, self._vectors,
+        )  # fmt: skip
+
     def solve(self, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """x with T A(q_f) Tᵀ x = rhs, T turning by the fitted ψ(q)."""
-        dot, cross = self._fit @ q[self._slopes]
-        R, m = self._drive.turn(math.atan2(cross, dot)), self._vectors
-        turned = rhs.copy()
-        turned[:m] = (rhs[:m].reshape(-1, 3) @ R).ravel()
-        x = self._lu.solve(turned)
-        x[:m] = (x[:m].reshape(-1, 3) @ R.T).ravel()
+        """x with T A(q_f) Tᵀ x = rhs, T turning by the fitted ψ(q) (one compiled call)."""
+        x = np.empty_like(rhs)
+        kernels.turned_band_solve(*self.arguments, q, rhs, x)
         return x
 
 
@@ -223,6 +229,8 @@ class Beam:
             math.nan,
             drive.values(0.0),
         )
+        #: (t, external force at t) of the last t asked (Newton asks at one t)
+        self._external = (math.nan, np.zeros(self.n_q))
         self._build_constraints()
         self._build_newton_pattern()
 
@@ -338,6 +346,11 @@ class Beam:
         ]
         self._newton = Pattern(pieces, (n + self.n_c, n + self.n_c))
         self._newton_band = BandPattern(pieces, n + self.n_c, self._band_order())
+        m_at, block_at, hessian_at, transpose_at, jacobian_at = self._newton_band.positions
+        #: the band positions of the pieces (with the Hessian's factors f), in the order of
+        #: kernels.newton_band
+        self._band_at = (m_at, block_at.reshape(self.n_el, -1), self._hf, hessian_at)
+        self._jacobian_at = (jacobian_at, transpose_at)
         self._jacobian = Pattern([(self._jrows, self._jcols)], (self.n_c, n))
 
     def _band_order(self) -> np.ndarray:
@@ -398,14 +411,44 @@ class Beam:
             out[: self.n_q] -= self.external_force(t)
         return out
 
+    def newton_correction(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        lam: np.ndarray,
+        t: float,
+        factor: CorotatedLU,
+    ) -> np.ndarray:
+        """Newton's correction −A⁻¹ r of [Δq; Δλ]: ``factor.solve(−newton_residual(…), q)``
+        in one compiled call."""
+        n = self.n_q + self.n_c
+        scratch, dx = np.empty(n), np.empty(n)
+        el = self.element
+        if self._external[0] != t:
+            self._external = (t, self.external_force(t))
+        kernels.newton_correction(
+            q, qd, qdd, lam, self._drive_values(t)[0], self.beta, el.n_el, *self._forms,
+            el.W, el.s0, self._M_csr.indptr, self._M_csr.indices, self._M_csr.data,
+            self.driven, self._ia, self._ib, self._f, self._c0, self._external[1],
+            *factor.arguments, scratch, dx,
+        )  # fmt: skip
+        return dx
+
     def newton_factor(
         self, q: np.ndarray, qd: np.ndarray, lam: np.ndarray, t: float, bp: float, gp: float
     ) -> CorotatedLU:
-        """The band LU of :meth:`newton_system`'s matrix (the same entries, assembled into
-        band storage and factorised by LAPACK, no sparse matrix built), to be applied at q
-        or, turned about the drive's axis, at later iterates."""
-        _, _, data = self._newton_entries(q, qd, lam, bp, gp)
-        lu = self._newton_band.factor(self._newton_band.assemble(data))
+        """The band LU of :meth:`newton_system`'s matrix (the same entries, compiled straight
+        into band storage, :func:`reference.kernels.newton_band`, and factorised by LAPACK),
+        to be applied at q or, turned about the drive's axis, at later iterates."""
+        el, band = self.element, self._newton_band.storage()
+        m_at, block_at, hessian_f, hessian_at = self._band_at
+        kernels.newton_band(
+            q, qd, lam, bp, gp, self.beta, el.n_el, *self._forms, el.W, el.s0,
+            self._m_coo.data, m_at, block_at, hessian_f, hessian_at, self.driven, self._ia,
+            self._ib, self._f, *self._jacobian_at, band.reshape(-1, order="F"),
+        )  # fmt: skip
+        lu = self._newton_band.factor(band)
         # [q; λ] begins with the coordinate 3-vectors and the drive's reaction 3-vectors
         return CorotatedLU(lu, self.drive, q, self._slopes, self.n_q + len(self.driven))
 

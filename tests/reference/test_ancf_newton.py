@@ -27,8 +27,10 @@ def _iterate(beam, q0, seed: int = 0):
     return q, 1e-2 * rng.standard_normal(beam.n_q), rng.standard_normal(beam.n_c)
 
 
-def test_the_band_lu_solves_the_sparse_newton_matrix():
-    beam, q0 = _beam()
+@pytest.mark.parametrize("law", ["none", "kelvin-voigt"])
+def test_the_band_lu_solves_the_sparse_newton_matrix(law):
+    # the compiled band assembly against newton_system's sparse (NumPy) one
+    beam, q0 = _beam(law)
     q, qd, lam = _iterate(beam, q0)
     _, _, A = beam.newton_system(q, qd, lam, 3.0, 1.2e3, 40.0)
     rhs = np.random.default_rng(1).standard_normal(A.shape[0])
@@ -84,10 +86,12 @@ def test_an_old_matrix_converges_to_the_full_newton_step(law):
         if newton.factorisations == 1:
             kept = newton.factor
     newton.factor, newton.coefficients = kept, newton.coefficients
+    factorisations = newton.factorisations
     old, _ = step(beam, s, 0.05, p, newton)
     fresh, _ = step(beam, s, 0.05, p, NewtonMatrix())
-    assert newton.factorisations >= 1
-    assert np.max(np.abs(old.q - fresh.q)) < 10 * p.tolerance * p.position_scale
+    assert newton.factorisations == factorisations  # the old matrix served the step
+    # it stops one contraction below the tolerance
+    assert np.max(np.abs(old.q - fresh.q)) < p.contraction * p.tolerance * p.position_scale
     # λ is not part of the stopping test: it follows q to the contraction of the last step
     assert np.allclose(old.lam, fresh.lam, rtol=0, atol=1e-6 * np.max(np.abs(fresh.lam)))
 
@@ -130,3 +134,21 @@ def test_large_undamped_steps_converge_to_the_step_s_own_solution(fields):
     result = api.run(scenario, plots=False)
     assert result.status == "completed", result.message
     assert np.max(np.abs(result.energy_balance_residual)) < 1e-3
+
+
+def test_a_kept_matrix_that_contracts_too_slowly_gives_way_to_the_fresh_step():
+    """A kept matrix factorised far from the step (a perturbed state) is dropped and the
+    step restarted from the predictor: the result is the fresh-matrix step's, bit for bit."""
+    beam, q0 = _beam("none")
+    p = Parameters(tolerance=1e-11, position_scale=beam.length)
+    s = initial_state(beam, q0, np.zeros(beam.n_q), 0.0)
+    for _ in range(5):
+        s, _ = step(beam, s, 0.05, p, NewtonMatrix())
+    fresh_newton = NewtonMatrix()
+    fresh, fresh_its = step(beam, s, 0.05, p, fresh_newton)
+    kept = NewtonMatrix()
+    kept.refresh(beam, *_iterate(beam, s.q, seed=6), s.t, *fresh_newton.coefficients)
+    new, its = step(beam, s, 0.05, p, kept)
+    assert kept.factorisations == 2  # the kept matrix, then the restart's
+    assert its > fresh_its
+    assert np.array_equal(new.q, fresh.q) and np.array_equal(new.lam, fresh.lam)
