@@ -31,9 +31,10 @@ from settether.integrator.compiled_calls import (
 )
 from settether.integrator.compiled_terms import CompiledPlan
 from settether.integrator.linalg import BandedLU
+from settether.integrator.options import SAME_STEP
 from settether.integrator.results import StepChunk
 
-__all__ = ["FAILURES", "SAME_STEP", "CompiledStepper", "compiled_step", "compiled_steps"]
+__all__ = ["FAILURES", "CompiledStepper", "compiled_step", "compiled_steps"]
 
 #: the reasons a compiled step fails, by status code (the Python step's words)
 FAILURES = {
@@ -46,9 +47,6 @@ FAILURES = {
     7: "arithmetic error: band solve failed: gbtrs info = {value:.0f}",
     8: "a kernel failed with code {value:.0f}",
 }
-#: step sizes within this relative distance of each other are the same step size (a
-#: factorisation built for one serves the other)
-SAME_STEP = 1e-9
 #: longest run of steps that start with a fresh factorisation after reuse failed (as
 #: :attr:`~.tangent.Tangent.max_backoff`)
 MAX_BACKOFF = 32

@@ -6,6 +6,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+#: step sizes within this relative distance of each other are the same step size (a
+#: factorisation or the options built for one serve the other)
+SAME_STEP = 1e-9
+
 __all__ = ["Ali3pOptions"]
 
 
@@ -73,13 +77,14 @@ class Ali3pOptions:
             raise ValueError(f"max_halvings must be non-negative, got {self.max_halvings}")
 
     def at_step(self, dt: float) -> Ali3pOptions:
-        """These options for steps of size ``dt``, s: the scaled penalty (Δt²/4) α and the
+        """These options for steps of size ``dt``, s (those of the last step size asked for
+        when within :data:`SAME_STEP` of it): the scaled penalty (Δt²/4) α and the
         tolerances of q̇ and q̈ in units of q per Δt and Δt² kept, so α, ``velocity_tol`` and
         ``acceleration_tol`` scale like 1/Δt², 1/Δt and 1/Δt² (an error-controlled run,
         :mod:`~.adaptive`: its tangents are as well conditioned and its multiplier and
         projection iterations contract as fast at every step size as at ``self.dt``)."""
-        if self._at_step is not None and self._at_step[0] == dt:
-            return self._at_step[1]  # the last step size asked for, kept (steps repeat it)
+        if self._at_step is not None and abs(dt - self._at_step[0]) <= SAME_STEP * dt:
+            return self._at_step[1]  # the last step size asked for (steps repeat it)
         ratio = self.dt / dt
         sized = replace(
             self,

@@ -7,9 +7,10 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from settether.integrator.compiled_step import SAME_STEP, CompiledStepper
+from settether.integrator.compiled_step import CompiledStepper
 from settether.integrator.compiled_terms import CompiledTerms
 from settether.integrator.linalg import BandedLU, factorise
+from settether.integrator.options import SAME_STEP
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.terms import StepTerms, csr
 

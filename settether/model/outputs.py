@@ -131,8 +131,9 @@ class OutputTracker:
         (:class:`~settether.integrator.results.StepChunk`): the integrals as :meth:`advance`
         takes them, from the chunk's powers (its dissipation already at the mid-step
         velocity); stored and snapshot when due."""
-        if j == 0:  # the chunk's twists at once
-            self._chunk_twists = self.system.twist(chunk.q)
+        if j == 0:  # the chunk's twists at once (one state's by the one-state path: 4× faster)
+            q = chunk.q
+            self._chunk_twists = self.system.twist(q) if len(q) > 1 else [self.system.twist(q[0])]
         t0, _, w0, e0 = self._last
         t = float(chunk.t[j])
         h = t - t0
