@@ -34,7 +34,7 @@ from settether.integrator.linalg import BandedLU
 from settether.integrator.options import SAME_STEP
 from settether.integrator.results import StepChunk
 
-__all__ = ["FAILURES", "CompiledStepper", "compiled_step", "compiled_steps"]
+__all__ = ["FAILURES", "CompiledStepper", "NotBandedError", "compiled_step", "compiled_steps"]
 
 #: the reasons a compiled step fails, by status code (the Python step's words)
 FAILURES = {
@@ -474,6 +474,10 @@ def _predictor_argument(predictor: np.ndarray | None) -> np.ndarray:
 TERM_ORDER = ("M", "dQ_dqd", "dQ_dq", "dMa_dq", "H")
 
 
+class NotBandedError(ValueError):
+    """A plan whose tangent does not suit band storage: the Python step serves it."""
+
+
 class CompiledStepper:
     """The compiled step of one system: its plan's patterns, the band geometry of f_q, and the
     working storage (the factorisation, W and the projections' multipliers kept across steps).
@@ -482,7 +486,7 @@ class CompiledStepper:
 
     Raises
     ------
-    ValueError
+    NotBandedError
         if f_q's pattern does not suit band storage (:meth:`~.linalg.BandedLU.suits`).
     """
 
@@ -504,7 +508,7 @@ class CompiledStepper:
         w_keys = np.unique(np.concatenate(term_keys[:3]))  # W = M + (Δt/2) C_t + (Δt²/4) K_t
         w_rows, w_cols = np.divmod(w_keys, n)
         if not BandedLU.suits(rows, cols, n):
-            raise ValueError("the compiled step needs a tangent that suits band storage")
+            raise NotBandedError(f"the tangent's pattern ({union.size} entries of {n}²) is no band")
         band = BandedLU(rows, cols, n)
         ldab = 2 * band.kl + band.ku + 1
         maps = np.zeros(plan.tangent.size, dtype=np.int64)

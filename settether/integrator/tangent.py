@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from settether.integrator.compiled_step import CompiledStepper
+from settether.integrator.compiled_step import CompiledStepper, NotBandedError
 from settether.integrator.compiled_terms import CompiledTerms
 from settether.integrator.linalg import BandedLU, factorise
 from settether.integrator.options import SAME_STEP
@@ -195,14 +195,19 @@ class Tangent:
 
     def compiled_of(self, system: ConstrainedSystem) -> CompiledStepper | None:
         """The :class:`~.compiled_step.CompiledStepper` of ``system`` when it offers a
-        :class:`~.compiled_terms.CompiledPlan` (built once per system), else None."""
+        :class:`~.compiled_terms.CompiledPlan` whose tangent suits band storage (built once
+        per system), else None."""
         if self._compiled is not None and self._compiled[0] is system:
             return self._compiled[1]
         if not isinstance(system, CompiledTerms):
             self._compiled = (system, None)
         else:
             plan = system.compiled_plan()
-            self._compiled = (system, None if plan is None else CompiledStepper(plan))
+            try:
+                stepper = None if plan is None else CompiledStepper(plan)
+            except NotBandedError:  # the Python step factorises it with SuperLU
+                stepper = None
+            self._compiled = (system, stepper)
         return self._compiled[1]
 
     def built_for(self, dt: float) -> bool:

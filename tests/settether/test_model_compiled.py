@@ -20,8 +20,9 @@ from settether.integrator import (
     integrate,
     step,
 )
-from settether.integrator.compiled_step import CompiledStepper, evaluate
+from settether.integrator.compiled_step import CompiledStepper, NotBandedError, evaluate
 from settether.integrator.compiled_terms import CompiledTerms
+from settether.integrator.linalg import BandedLU
 from settether.model import run as run_module
 from settether.model.config import integrator_options
 from settether.model.layout import SECTION
@@ -205,3 +206,16 @@ def test_a_run_in_compiled_chunks_equals_the_run_step_by_step(monkeypatch):
     np.testing.assert_array_equal(chunked.snapshot_times, stepwise.snapshot_times)
     np.testing.assert_allclose(chunked.snapshots, stepwise.snapshots, atol=1e-11)
     assert chunked.energy_balance_error <= chunked.energy_balance_bound
+
+
+def test_a_plan_that_is_no_band_is_left_to_the_python_step(case, monkeypatch):
+    """A tangent that does not suit band storage: the compiled step declines it and the Python
+    step (SuperLU) takes the steps."""
+    _, system, q0, options = case
+    monkeypatch.setattr(BandedLU, "suits", classmethod(lambda cls, rows, cols, n: False))
+    with pytest.raises(NotBandedError):
+        CompiledStepper(system.compiled_plan())
+    tangent = Tangent()
+    initial = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+    state, report = step(system, initial, options.dt, options, tangent)
+    assert tangent.compiled_of(system) is None and report.iterations >= 1
