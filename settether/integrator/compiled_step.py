@@ -57,7 +57,7 @@ MAX_BACKOFF = 32
 def evaluate(evaluation, s, d):
     """Fill ``d`` from the source ``s`` (:class:`~.compiled_terms.Evaluation`); the kernel's
     return code (0: done)."""
-    header, arg, res, inputs, outputs, iw, w, gather, scatter, dest, source, coef, const = (
+    header, arg, res, inputs, outputs, iw, w, gather, pointer, pairs, dest, source, coef, const = (
         evaluation
     )
     for i in range(d.size):
@@ -72,10 +72,8 @@ def evaluate(evaluation, s, d):
         )
         if status != 0:
             return status
-        for j in range(outputs.size):
-            m = scatter[block, j]
-            if m >= 0:
-                d[m] += outputs[j]
+        for k in range(pointer[block], pointer[block + 1]):
+            d[pairs[1, k]] += outputs[pairs[0, k]]
     return 0
 
 

@@ -126,7 +126,7 @@ class Evaluation:
             arg = res = np.zeros(1, dtype=np.intp)
             iw, w = np.zeros(1, dtype=np.int64), np.zeros(1)
             gather = np.zeros((0, 1), dtype=np.int64)
-            scatter = np.zeros((0, 1), dtype=np.int64)
+            pointer, pairs = np.zeros(1, dtype=np.int64), np.zeros((2, 0), dtype=np.int64)
         else:
             f = kernel.function
             in_sizes = [f.nnz_in(i) for i in range(f.n_in())]
@@ -140,11 +140,15 @@ class Evaluation:
             iw = np.zeros(max(int(f.sz_iw()), 1), dtype=np.int64)
             w = np.zeros(max(int(f.sz_w()), 1))
             gather = np.ascontiguousarray(kernel.gather, dtype=np.int64)
-            scatter = np.ascontiguousarray(kernel.scatter, dtype=np.int64)
+            # the kept outputs of each block as (output slot, destination) pairs
+            kept = kernel.scatter >= 0
+            pointer = np.concatenate([[0], np.cumsum(kept.sum(axis=1))]).astype(np.int64)
+            block, slot = np.nonzero(kept)
+            pairs = np.ascontiguousarray([slot, kernel.scatter[block, slot]], dtype=np.int64)
         constant = np.zeros(self.size) if self.constant is None else self.constant
         return (
             header, arg.astype(np.intp), res.astype(np.intp), inputs, outputs, iw, w, gather,
-            scatter, np.asarray(self.dest, dtype=np.int64),
+            pointer, pairs, np.asarray(self.dest, dtype=np.int64),
             np.asarray(self.source, dtype=np.int64), np.asarray(self.coefficient, dtype=float),
             np.asarray(constant, dtype=float),
         )  # fmt: skip
