@@ -116,7 +116,7 @@ def _floor(scenario) -> dict[str, float]:
     options = integrator_options(scenario, system, q0)
     state = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
     stepper = cs.CompiledStepper(system.compiled_plan())
-    stepper.step(state, options.dt, options)  # a factorisation at a real state
+    stepper.steps(state, np.array([options.dt]), options)  # a factorisation at a real state
     plan, work = stepper.plan, stepper._work
     source = np.concatenate(
         [state.q, state.qd, state.qdd, state.lam, plan.step_data(state.t), plan.constants]

@@ -300,12 +300,10 @@ def _modes(args: argparse.Namespace) -> int:
         print(json.dumps(api.modes_document(scenario), indent=2))
         return EXIT_OK
     print(f"{scenario.name} ({scenario.model}): linear natural frequencies, rad/s")
-    print(f"{'kind':<10} {'index':>5} {'omega':>14} {'analytic':>14} {'rel. error':>11}")
-    for row in api.modes(scenario):
-        print(
-            f"{row.kind:<10} {row.index:>5} {row.omega:>14.8g} {row.omega_analytic:>14.8g} "
-            f"{row.relative_error:>11.2e}"
-        )
+    _mode_table(
+        api.modes(scenario),
+        (("analytic", "omega_analytic", 14, ".8g"), ("rel. error", "relative_error", 11, ".2e")),
+    )
     return EXIT_OK
 
 
@@ -315,13 +313,22 @@ def _damped_modes(args: argparse.Namespace) -> int:
         print(json.dumps(api.damped_modes_document(scenario), indent=2))
         return EXIT_OK
     print(f"{scenario.name} ({scenario.model}, damping {scenario.damping.law}): damped modes")
-    print(f"{'kind':<10} {'index':>5} {'omega':>14} {'ratio':>12} {'omega_damped':>14}")
-    for row in api.damped_modes(scenario):
-        print(
-            f"{row.kind:<10} {row.index:>5} {row.omega:>14.8g} {row.damping_ratio:>12.6g} "
-            f"{row.omega_damped:>14.8g}"
-        )
+    _mode_table(
+        api.damped_modes(scenario),
+        (("ratio", "damping_ratio", 12, ".6g"), ("omega_damped", "omega_damped", 14, ".8g")),
+    )
     return EXIT_OK
+
+
+def _mode_table(rows, columns: tuple[tuple[str, str, int, str], ...]) -> None:
+    """Print mode rows: kind, index, ω and ``columns`` = (heading, attribute, width, format)."""
+    print(
+        f"{'kind':<10} {'index':>5} {'omega':>14} "
+        + " ".join(f"{h:>{w}}" for h, _, w, _ in columns)
+    )
+    for row in rows:
+        extra = " ".join(f"{getattr(row, a):>{w}{fmt}}" for _, a, w, fmt in columns)
+        print(f"{row.kind:<10} {row.index:>5} {row.omega:>14.8g} {extra}")
 
 
 def _scenarios(args: argparse.Namespace) -> int:

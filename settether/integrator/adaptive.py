@@ -69,7 +69,7 @@ import numpy as np
 
 from settether.integrator.ali3p import Observer, step_with_powers
 from settether.integrator.linalg import max_abs
-from settether.integrator.options import Ali3pOptions
+from settether.integrator.options import SAME_STEP, Ali3pOptions
 from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
@@ -79,7 +79,7 @@ from settether.integrator.results import (
     StepState,
 )
 from settether.integrator.system import ConstrainedSystem
-from settether.integrator.tangent import SAME_STEP, Tangent
+from settether.integrator.tangent import Tangent
 
 __all__ = ["StepControl", "integrate_adaptive", "local_error", "stop_times"]
 

@@ -56,9 +56,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from settether.integrator.compiled_step import CompiledStepper
+from settether.integrator.compiled_step import FAILURES
 from settether.integrator.linalg import augmented_projection, factorise, max_abs, penalty_matrix
-from settether.integrator.options import Ali3pOptions
+from settether.integrator.options import SAME_STEP, Ali3pOptions
 from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
@@ -68,7 +68,7 @@ from settether.integrator.results import (
     StepState,
 )
 from settether.integrator.system import ConstrainedSystem
-from settether.integrator.tangent import SAME_STEP, Tangent
+from settether.integrator.tangent import Tangent
 
 __all__ = ["Observer", "consistent_initial_state", "integrate", "step"]
 
@@ -169,9 +169,8 @@ def step(
         if Newton does not converge in ``options.max_iterations`` iterations, meets a
         non-finite value or a singular tangent, or a projection does not converge.
     """
-    compiled = tangent.compiled_of(system)
-    if compiled is not None:
-        return _compiled_step(compiled, state, dt, options, tangent, predictor)
+    if tangent.compiled_of(system) is not None:
+        return step_with_powers(system, state, dt, options, tangent, predictor=predictor)[:2]
     alpha = options.alpha
     h = 0.25 * dt * dt
     c1 = 2.0 / dt
@@ -207,13 +206,13 @@ def step(
                 if dq_norm <= options.position_tol and phi_norm <= options.constraint_tol:
                     break
             if iterations == options.max_iterations:
-                raise failure("Newton did not converge")
+                raise failure(FAILURES[1])
             if slow:
                 tangent.invalidate()
             r = h * (f + Phi_qT @ (lam + alpha * Phi))
             r_norm = max_abs(r)
             if not np.isfinite(r_norm):
-                raise failure("non-finite Newton residual")
+                raise failure(FAILURES[2])
             if not fresh and r_norm > r_norm_back:
                 # a factorisation from an earlier step made things worse: back to the last
                 # iterate (its Φ_q evaluated again) and a fresh tangent there
@@ -232,7 +231,7 @@ def step(
             iterations += 1
             previous, dq_norm = dq_norm, max_abs(dq)
             if not np.isfinite(dq_norm):
-                raise failure("non-finite Newton correction")
+                raise failure(FAILURES[3])
             # slow: renew the tangent at the next iterate (unless that one has converged)
             slow = options.position_tol < dq_norm > options.contraction_limit * previous
         # here the tangent holds a factorisation: the loop breaks only after an iteration that
@@ -249,7 +248,7 @@ def step(
             Phi_qT,
         )  # fmt: skip
         if not ok:
-            raise failure(f"velocity projection stalled at {velocity_residual:.3g}")
+            raise failure(FAILURES[4].format(value=velocity_residual))
         qdd, tangent.sigma_a, n_acceleration, acceleration_residual, ok = augmented_projection(
             tangent.solve, W, Phi_q, W @ qdd, qdd,
             system.constraint_acceleration_terms(q, qd, t1),
@@ -257,7 +256,7 @@ def step(
             Phi_qT,
         )  # fmt: skip
         if not ok:
-            raise failure(f"acceleration projection stalled at {acceleration_residual:.3g}")
+            raise failure(FAILURES[5].format(value=acceleration_residual))
     except ArithmeticError as error:
         raise failure(f"arithmetic error: {error}") from error
     report = StepReport(
@@ -287,31 +286,6 @@ def _failure(state: StepState, dt: float, failed: tuple) -> ConvergenceError:
     )
 
 
-def _compiled_step(
-    compiled: CompiledStepper,
-    state: StepState,
-    dt: float,
-    options: Ali3pOptions,
-    tangent: Tangent,
-    predictor: np.ndarray | None,
-) -> tuple[StepState, StepReport]:
-    """:func:`step` through the system's compiled step (:mod:`~.compiled_step`)."""
-    new, report = compiled.step(state, dt, options, predictor)
-    tangent.factorisations = compiled.factorisations
-    if new is None:
-        raise _failure(state, dt, report)
-    q, qd, qdd, lam = new
-    return StepState(t=state.t + dt, q=q, qd=qd, qdd=qdd, lam=lam), StepReport(
-        iterations=int(report[1]),
-        factorisations=int(report[2]),
-        projection_iterations=int(report[3]),
-        halvings=0,
-        constraint_residual=float(report[4]),
-        velocity_residual=float(report[5]),
-        acceleration_residual=float(report[6]),
-    )
-
-
 def step_with_powers(
     system: ConstrainedSystem,
     state: StepState,
@@ -331,19 +305,7 @@ def step_with_powers(
     tangent.factorisations = compiled.factorisations
     if failed is not None:
         raise _failure(state, dt, failed[:4])
-    return (
-        chunk.state(0),
-        StepReport(
-            iterations=int(chunk.iterations[0]),
-            factorisations=int(chunk.factorisations[0]),
-            projection_iterations=int(chunk.projection_iterations[0]),
-            halvings=0,
-            constraint_residual=float(chunk.constraint_residual[0]),
-            velocity_residual=float(chunk.velocity_residual[0]),
-            acceleration_residual=float(chunk.acceleration_residual[0]),
-        ),
-        chunk,
-    )
+    return chunk.state(0), chunk.report(0), chunk
 
 
 def _advance(

@@ -36,7 +36,8 @@ from settether.integrator.results import StepChunk
 
 __all__ = ["FAILURES", "CompiledStepper", "NotBandedError", "compiled_step", "compiled_steps"]
 
-#: the reasons a compiled step fails, by status code (the Python step's words)
+#: the reasons a step fails, by the compiled step's status code (the Python step words its
+#: failures from these too)
 FAILURES = {
     1: "Newton did not converge",
     2: "non-finite Newton residual",
@@ -47,8 +48,8 @@ FAILURES = {
     7: "arithmetic error: band solve failed: gbtrs info = {value:.0f}",
     8: "a kernel failed with code {value:.0f}",
 }
-#: longest run of steps that start with a fresh factorisation after reuse failed (as
-#: :attr:`~.tangent.Tangent.max_backoff`)
+#: longest run of steps that start with a fresh factorisation after reuse failed (both
+#: steps: :attr:`~.tangent.Tangent.max_backoff`)
 MAX_BACKOFF = 32
 
 
@@ -215,7 +216,7 @@ def _project_onto(
     if code != 0:
         report[0], report[8] = 8, code
         return False
-    f = np.empty(v.size)
+    f = work[19]  # W v* (the Newton loop's scratch, free after it)
     _weight_product(pattern[6], pattern[7], pattern[8], work[5], v, f)
     iterations, residual, ok, info = _project(
         pattern, work, lapack, jacobian, f, v, b, abar, tol, max_iterations, sigma
@@ -345,7 +346,7 @@ def compiled_step(
         back_r_norm = r_norm
         r_norm_back = r_norm
         if not valid:
-            _load(s, n_q, n_c, q, qd, qdd, lam)
+            s[3 * n_q : 3 * n_q + n_c] = lam  # q, q̇, q̈ are loaded already; λ* has moved
             code = evaluate(tangent_terms, s, d_tan)
             if code != 0:
                 status, value = 8, code
@@ -545,7 +546,6 @@ class CompiledStepper:
         #: [factorisation valid, factorisations, back-off, fresh steps due]
         self._tangent_state = np.array([0, 0, 1, 0], dtype=np.int64)
         self._tangent_dt = np.array([np.nan])
-        self._report = np.zeros(9)
         #: the last options object seen and its arrays (:meth:`_settings`)
         self._options: tuple | None = None
 
@@ -578,27 +578,6 @@ class CompiledStepper:
             limits = np.array([options.max_iterations, options.max_projection_iterations])
             self._options = (options, (alpha, tolerances, limits))
         return self._options[1]
-
-    def step(self, state, dt: float, options, predictor: np.ndarray | None = None) -> tuple:
-        """One step of size ``dt`` from ``state`` (:func:`~.ali3p.step`, Newton from
-        ``predictor`` when given): the new (q, q̇, q̈, λ*) and the step's report
-        (:func:`compiled_step`), or a failure: (None, (reason, iterations, last max|Δq|,
-        max|Φ|))."""
-        alpha, tolerances, limits = self._settings(options)
-        q, qd, qdd = np.empty_like(state.q), np.empty_like(state.q), np.empty_like(state.q)
-        lam = np.empty_like(state.lam)
-        report = self._report
-        compiled_step(
-            self._evaluations, self._pattern, self._work, self._tangent_state,
-            self._tangent_dt, self._lapack, state.q, state.qd, state.qdd, state.lam,
-            self.plan.step_data(state.t + dt), dt, alpha, tolerances, limits,
-            q, qd, qdd, lam, report, _predictor_argument(predictor),
-        )  # fmt: skip
-        status = int(report[0])
-        if status:
-            reason = FAILURES[status].format(value=report[8])
-            return None, (reason, int(report[1]), float(report[7]), float(report[4]))
-        return (q, qd, qdd, lam), report.copy()
 
     def steps(
         self, state, dts: np.ndarray, options, predictor: np.ndarray | None = None

@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from settether.integrator.compiled_calls import casadi_address
+from settether.integrator.linalg import csr_keys
 
 __all__ = [
     "BlockKernel",
@@ -169,8 +170,7 @@ class TangentTerm:
 
     def keys(self, n: int) -> np.ndarray:
         """Linear keys row·n + column of the stored entries, in storage order."""
-        rows = np.repeat(np.arange(self.indptr.size - 1), np.diff(self.indptr))
-        return rows * n + self.indices
+        return csr_keys(self.indptr, self.indices, n)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

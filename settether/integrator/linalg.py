@@ -12,6 +12,7 @@ from scipy.sparse.linalg import splu
 __all__ = [
     "BandedLU",
     "augmented_projection",
+    "csr_keys",
     "factorise",
     "max_abs",
     "penalty_matrix",
@@ -27,6 +28,13 @@ BAND_DENSE_SIZE = 64
 def max_abs(x: np.ndarray) -> float:
     """max|x|, 0 for an empty x."""
     return float(np.abs(x).max()) if x.size else 0.0
+
+
+def csr_keys(indptr: np.ndarray, indices: np.ndarray, n_cols: int) -> np.ndarray:
+    """Row-major linear indices i·n_cols + j of a CSR pattern's stored entries, in storage
+    order."""
+    rows = np.repeat(np.arange(np.asarray(indptr).size - 1), np.diff(indptr))
+    return rows * n_cols + np.asarray(indices)
 
 
 def penalty_matrix(Phi_q: sp.spmatrix, abar: float | np.ndarray) -> sp.spmatrix:

@@ -92,6 +92,18 @@ class StepChunk:
     def __len__(self) -> int:
         return int(self.t.size)
 
+    def report(self, j: int) -> StepReport:
+        """The :class:`StepReport` of step j of the chunk."""
+        return StepReport(
+            iterations=int(self.iterations[j]),
+            factorisations=int(self.factorisations[j]),
+            projection_iterations=int(self.projection_iterations[j]),
+            halvings=0,
+            constraint_residual=float(self.constraint_residual[j]),
+            velocity_residual=float(self.velocity_residual[j]),
+            acceleration_residual=float(self.acceleration_residual[j]),
+        )
+
     def state(self, j: int) -> StepState:
         """The end state of step j of the chunk."""
         return StepState(

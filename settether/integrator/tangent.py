@@ -7,14 +7,14 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from settether.integrator.compiled_step import CompiledStepper, NotBandedError
+from settether.integrator.compiled_step import MAX_BACKOFF, CompiledStepper, NotBandedError
 from settether.integrator.compiled_terms import CompiledTerms
-from settether.integrator.linalg import BandedLU, factorise
+from settether.integrator.linalg import BandedLU, csr_keys, factorise
 from settether.integrator.options import SAME_STEP
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.terms import StepTerms, csr
 
-__all__ = ["SAME_STEP", "Tangent", "TangentPattern"]
+__all__ = ["Tangent", "TangentPattern"]
 
 
 def is_present(matrix: sp.spmatrix, n: int) -> bool:
@@ -29,9 +29,7 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
 
 def _keys(matrix: sp.csr_matrix) -> np.ndarray:
     """Row-major linear indices i·n + j of a CSR matrix's stored entries, in storage order."""
-    n_rows, n_cols = matrix.shape
-    rows = np.repeat(np.arange(n_rows), np.diff(matrix.indptr))
-    return rows * n_cols + matrix.indices
+    return csr_keys(matrix.indptr, matrix.indices, matrix.shape[1])
 
 
 class TangentPattern:
@@ -163,7 +161,7 @@ class Tangent:
     )
 
     #: longest run of steps that start with a fresh factorisation after reuse failed
-    max_backoff = 32
+    max_backoff = MAX_BACKOFF
 
     def __init__(self) -> None:
         #: step size the factorisation was built for, s

@@ -39,7 +39,7 @@ __all__ = ["tether_plan"]
 
 #: step data: p_0, ṗ_0, p̈_0 (12 each) and the drag f (3)
 STEP_DATA = 3 * SECTION + 3
-#: random configurations at which Φ_q is evaluated to find its structural zeros
+#: random states at which Φ_q and the tangent are evaluated to find their structural zeros
 PROBES = 3
 
 
@@ -70,23 +70,15 @@ def tether_plan(system) -> CompiledPlan | None:
             scatter=np.hstack(scatter),
         )
 
-    # Φ_q on its structural pattern, and where each kernel Φ_y entry lands in it
-    structural = _structural_jacobian(system)
-    J = system._jacobian_pattern
-    # J's values are a permutation of its data (drive ones, then the Φ_y outputs): the CSR
-    # slot of every datum, whether it is kept, and its slot in the reduced pattern
-    slot = np.argsort(J.values(np.arange(J.rows.size, dtype=float)).astype(np.int64))
-    keep = structural[slot]
-    datum_slot = (np.cumsum(structural) - 1)[slot]
-    reduced_indptr = np.concatenate([[0], np.cumsum(_row_counts(J, structural))])
-    reduced_indices = J._indices[structural]
-    jac_at = src.n_q + n_c  # the residual destination: [f | Φ | Φ_q values]
-    phi_y_slot = np.where(keep[SECTION:], datum_slot[SECTION:], -1)
-    phi_y_scatter = _block_scatter(
-        phi_y_slot + jac_at, (SECTION, b + SECTION), n, keep=phi_y_slot >= 0
+    # Φ_q on its structural pattern, and where each datum (the drive's ones, then the kernels'
+    # Φ_y entries) lands in the residual's destination [f | Φ | Φ_q values]
+    jac_at = src.n_q + n_c
+    jac_indptr, jac_indices, jac_dest = _reduced(
+        system._jacobian_pattern, _structural_jacobian(system), jac_at
     )
+    jac_size = jac_at + jac_indices.size
     residual = Evaluation(
-        size=jac_at + int(structural.sum()),
+        size=jac_size,
         **_linear(
             # contactor: f[p_n] = M_disk p̈_n; drive: Φ_drive = p_0 − p_0(t)
             [
@@ -98,14 +90,14 @@ def tether_plan(system) -> CompiledPlan | None:
             + [(n_q + k, k, 1.0) for k in range(SECTION)]
             + [(n_q + k, src.step + k, -1.0) for k in range(SECTION)]
         ),  # fmt: skip
-        constant=_constant(jac_at + int(structural.sum()), jac_at + datum_slot[:SECTION], 1.0),
+        constant=_constant(jac_size, jac_dest[:SECTION], 1.0),
         kernel=kernel(
             "newton",
             step_inputs,
             [
                 x_index,  # r on x_i
                 n_q + SECTION * (1 + blocks[:, None]) + np.arange(SECTION)[None, :],
-                phi_y_scatter,
+                _block_scatter(jac_dest[SECTION:], (SECTION, b + SECTION), n),
             ],
         ),
     )
@@ -119,18 +111,11 @@ def tether_plan(system) -> CompiledPlan | None:
         "H": system._y_pattern,
     }
     nonzero = _structural_tangent(system)
-    offsets, terms, slots, start = {}, {}, {}, 0
+    terms, slots, start = {}, {}, 0
     for name, pattern in patterns.items():
-        kept = nonzero[name]
-        offsets[name] = start
-        terms[name] = TangentTerm(
-            offset=start,
-            indptr=np.concatenate([[0], np.cumsum(_row_counts(pattern, kept))]),
-            indices=pattern._indices[kept],
-        )
-        # the destination of every datum (BlockPattern's data order): its kept slot, or −1
-        slots[name] = np.where(kept, start + np.cumsum(kept) - 1, -1)[pattern._inverse]
-        start += int(kept.sum())
+        indptr, indices, slots[name] = _reduced(pattern, nonzero[name], start)
+        terms[name] = TangentTerm(offset=start, indptr=indptr, indices=indices)
+        start += indices.size
     x_scatter = {
         name: _block_scatter(slots[name][: n * b * b], (b, b), n)
         for name in ("M", "dQ_dq", "dQ_dqd", "dMa_dq")
@@ -186,8 +171,8 @@ def tether_plan(system) -> CompiledPlan | None:
         tangent_terms=terms,
         constraint_time_derivative=time_terms,
         acceleration_terms=acceleration,
-        jacobian_indptr=reduced_indptr,
-        jacobian_indices=reduced_indices,
+        jacobian_indptr=jac_indptr,
+        jacobian_indices=jac_indices,
         step_data=step_data,
         constants=system.a_ref.T.ravel(),
         external_forces=external if system.scenario.drag.enabled else Evaluation(size=0),
@@ -195,18 +180,26 @@ def tether_plan(system) -> CompiledPlan | None:
     )
 
 
-def _block_scatter(
-    positions: np.ndarray, shape: tuple[int, int], n: int, keep: np.ndarray | None = None
-) -> np.ndarray:
+def _block_scatter(positions: np.ndarray, shape: tuple[int, int], n: int) -> np.ndarray:
     """(n, rows·cols): the destination of each entry of block i's column-major output, from
     ``positions`` given in the mapped output's C order (rows, n·cols) (BlockPattern's data
-    order); entries not kept go to −1."""
+    order; −1: dropped)."""
     rows, cols = shape
-    values = np.asarray(positions)
-    if keep is not None:
-        values = np.where(keep, values, -1)
     # C-order datum (j, i·cols + k) → block i, column-major slot k·rows + j
-    return values.reshape(rows, n, cols).transpose(1, 2, 0).reshape(n, rows * cols)
+    return np.asarray(positions).reshape(rows, n, cols).transpose(1, 2, 0).reshape(n, rows * cols)
+
+
+def _reduced(
+    pattern: BlockPattern, kept: np.ndarray, start: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CSR pattern (indptr, indices) of the ``kept`` stored entries of ``pattern``, and
+    the destination of every datum (BlockPattern's data order): ``start`` + its slot in the
+    reduced pattern, or −1 where not kept (a datum whose entry is summed with others lands
+    where they do)."""
+    rows = np.repeat(np.arange(pattern.size[0]), np.diff(pattern._indptr))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[kept], minlength=pattern.size[0]))])
+    destination = np.where(kept, start + np.cumsum(kept) - 1, -1)[pattern._inverse]
+    return indptr, pattern._indices[kept], destination
 
 
 def _linear(entries: list[tuple[int, int, float]]) -> dict[str, np.ndarray]:
@@ -253,8 +246,3 @@ def _structural_tangent(system) -> dict[str, np.ndarray]:
             found = values != 0.0
             nonzero[name] = nonzero[name] | found if name in nonzero else found
     return nonzero
-
-
-def _row_counts(pattern: BlockPattern, kept: np.ndarray) -> np.ndarray:
-    rows = np.repeat(np.arange(pattern.size[0]), np.diff(pattern._indptr))
-    return np.bincount(rows[kept], minlength=pattern.size[0])

@@ -113,18 +113,8 @@ class OutputTracker:
         :meth:`accept` saw, else the step as a whole); store when due."""
         parts, self._parts = self._parts or [self._powers(q, qd, lam, t)], []
         for now in parts:
-            t0, qd0, w0, e0 = self._last
-            h = now[0] - t0
-            self.dissipated += h * self.system.damping_power(0.5 * (qd0 + now[1]))
-            self.drive_work += 0.5 * h * (w0 + now[2])
-            self.external_work += 0.5 * h * (e0 + now[3])
-            self._last = now
-        raw = self.system.twist(q)
-        self._twist += float(np.angle(np.exp(1j * (raw - self._raw_twist))))
-        self._raw_twist = raw
-        if self._store_due(k, t):
-            self.store(k, t, q, qd, residual)
-        self._take_snapshots(t, q)
+            self._accumulate(now, self.system.damping_power(0.5 * (self._last[1] + now[1])))
+        self._end_step(k, t, q, qd, self.system.twist(q), residual)
 
     def advance_chunk(self, k: int, chunk: StepChunk, j: int) -> None:
         """Observe step k, row j of a chunk taken in one compiled call
@@ -134,20 +124,32 @@ class OutputTracker:
         if j == 0:  # the chunk's twists at once (one state's by the one-state path: 4× faster)
             q = chunk.q
             self._chunk_twists = self.system.twist(q) if len(q) > 1 else [self.system.twist(q[0])]
-        t0, _, w0, e0 = self._last
         t = float(chunk.t[j])
-        h = t - t0
-        w, e = float(chunk.drive_power[j]), float(chunk.external_power[j])
-        self.dissipated += h * float(chunk.damping_power[j])
-        self.drive_work += 0.5 * h * (w0 + w)
-        self.external_work += 0.5 * h * (e0 + e)
-        self._last = (t, chunk.qd[j], w, e)
-        raw = float(self._chunk_twists[j])
-        self._twist += float(np.angle(np.exp(1j * (raw - self._raw_twist))))
-        self._raw_twist = raw
+        now = (t, chunk.qd[j], float(chunk.drive_power[j]), float(chunk.external_power[j]))
+        self._accumulate(now, float(chunk.damping_power[j]))
+        residual = float(chunk.constraint_residual[j])
+        self._end_step(k, t, chunk.q[j], chunk.qd[j], float(self._chunk_twists[j]), residual)
+
+    def _accumulate(self, now: tuple[float, np.ndarray, float, float], dissipation: float):
+        """The integrals from the last state accumulated to ``now`` = (t, q̇, drive power, drag
+        power): W_drive and W_ext by the trapezoidal rule, D as h · ``dissipation`` (the rate
+        at the mid-step velocity)."""
+        t0, _, w0, e0 = self._last
+        h = now[0] - t0
+        self.dissipated += h * dissipation
+        self.drive_work += 0.5 * h * (w0 + now[2])
+        self.external_work += 0.5 * h * (e0 + now[3])
+        self._last = now
+
+    def _end_step(
+        self, k: int, t: float, q: np.ndarray, qd: np.ndarray, raw_twist: float, residual: float
+    ) -> None:
+        """The end of step k: the twist unwrapped, the state stored and snapshot when due."""
+        self._twist += float(np.angle(np.exp(1j * (raw_twist - self._raw_twist))))
+        self._raw_twist = raw_twist
         if self._store_due(k, t):
-            self.store(k, t, chunk.q[j], chunk.qd[j], float(chunk.constraint_residual[j]))
-        self._take_snapshots(t, chunk.q[j])
+            self.store(k, t, q, qd, residual)
+        self._take_snapshots(t, q)
 
     def _store_due(self, k: int, t: float) -> bool:
         """Whether step k, reaching t, is stored (and, on the interval grid, the next due)."""

@@ -272,10 +272,9 @@ class TetherSystem:
         """Rotation of the last section about the axis relative to the first, wrapped to
         (−π, π], rad: atan2(½(u_0·w_n − w_0·u_n), ½(u_0·u_n + w_0·w_n)), the swing-free
         measure, for one q (n_q,) or stacked states (..., n_q) (a rotation φ about v maps u to
-        u cos φ − w sin φ and w to w cos φ + u sin φ,
-        so both arguments are exact for a pure twist; a bending swing of the tip section enters
-        them only at second order). The ANCF reference measures the same
-        (:meth:`reference.tether.Beam.twist`)."""
+        u cos φ − w sin φ and w to w cos φ + u sin φ, so both arguments are exact for a pure
+        twist; a bending swing of the tip section enters them only at second order). The ANCF
+        reference measures the same (:meth:`reference.tether.Beam.twist`)."""
         lay = self.layout
         p0, pn = q[..., lay.section(0)], q[..., lay.tip]
         u0, w0, un, wn = p0[..., 3:6], p0[..., 9:12], pn[..., 3:6], pn[..., 9:12]
