@@ -41,6 +41,8 @@ __all__ = [
     "builtin_names",
     "load_scenario",
     "parse_value",
+    "rotating_load",
+    "spin_motion",
     "with_overrides",
 ]
 
@@ -341,34 +343,38 @@ class Spin(_Validated):
     #: ramp shape
     profile: str = _param("smooth", "", choices=("smooth", "linear"))
 
+    def motion(self, t: float) -> tuple[float, float, float]:
+        """(θ, θ̇, θ̈) at t: rad, rad/s, rad/s² (:func:`spin_motion`)."""
+        return spin_motion(t, self.omega_final, self.ramp_time, self.profile == "linear")
+
     def angle(self, t: float) -> float:
         """Spin angle θ(t), rad."""
-        T, w = self.ramp_time, self.omega_final
-        if t >= T:
-            return w * T / 2.0 + w * (t - T)
-        if self.profile == "linear":
-            return w * t * t / (2.0 * T)
-        k = 2.0 * math.pi / T
-        return w / T * (t * t / 2.0 + (math.cos(k * t) - 1.0) / (k * k))
+        return self.motion(t)[0]
 
     def rate(self, t: float) -> float:
         """Spin rate ω(t) = θ̇, rad/s."""
-        T, w = self.ramp_time, self.omega_final
-        if t >= T:
-            return w
-        if self.profile == "linear":
-            return w * t / T
-        k = 2.0 * math.pi / T
-        return w / T * (t - math.sin(k * t) / k)
+        return self.motion(t)[1]
 
     def acceleration(self, t: float) -> float:
         """Spin acceleration θ̈, rad/s²."""
-        T, w = self.ramp_time, self.omega_final
-        if t >= T:
-            return 0.0
-        if self.profile == "linear":
-            return w / T
-        return w / T * (1.0 - math.cos(2.0 * math.pi * t / T))
+        return self.motion(t)[2]
+
+
+def spin_motion(
+    t: float, omega_final: float, ramp_time: float, linear: bool
+) -> tuple[float, float, float]:
+    """(θ, θ̇, θ̈) of the spin ramp of :class:`Spin` at t, s (rad, rad/s, rad/s²): final rate
+    ω_f = ``omega_final``, ramp time T_r = ``ramp_time``, the ``linear`` or else the smooth
+    profile. Plain arithmetic on floats, so that compiled code (the compiled step's step
+    data, :mod:`settether.model.step_data`) evaluates this same function."""
+    T, w = ramp_time, omega_final
+    if t >= T:
+        return w * T / 2.0 + w * (t - T), w, 0.0
+    if linear:
+        return w * t * t / (2.0 * T), w * t / T, w / T
+    k = 2.0 * math.pi / T
+    angle = w / T * (t * t / 2.0 + (math.cos(k * t) - 1.0) / (k * k))
+    return angle, w / T * (t - math.sin(k * t) / k), w / T * (1.0 - math.cos(2.0 * math.pi * t / T))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -439,8 +445,14 @@ class Drag(_Validated):
         """Global force per unit length f(t), N/m (zero when disabled)."""
         if not self.enabled:
             return (0.0, 0.0, 0.0)
-        F, phase = self.force_per_length, self.rate * t
-        return (F * math.cos(phase), 0.0, F * math.sin(phase))
+        return rotating_load(t, self.force_per_length, self.rate)
+
+
+def rotating_load(t: float, magnitude: float, rate: float) -> tuple[float, float, float]:
+    """F·[cos Ωt, 0, sin Ωt] at t, s, for F = ``magnitude`` (N/m) and Ω = ``rate`` (rad/s)
+    (paper eq. 22; plain arithmetic, as :func:`spin_motion`)."""
+    phase = rate * t
+    return (magnitude * math.cos(phase), 0.0, magnitude * math.sin(phase))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -13,7 +13,7 @@ or, with error-controlled steps that land on the given stop times and on t_end::
     result = integrate_adaptive(system, initial, t_end, options, control, stops=[...])
 """
 
-from settether.integrator.adaptive import StepControl, integrate_adaptive
+from settether.integrator.adaptive import integrate_adaptive
 from settether.integrator.ali3p import Observer, consistent_initial_state, integrate, step
 from settether.integrator.compiled_terms import CompiledPlan, CompiledTerms
 from settether.integrator.options import Ali3pOptions
@@ -26,6 +26,7 @@ from settether.integrator.results import (
     StepReport,
     StepState,
 )
+from settether.integrator.step_control import StepControl
 from settether.integrator.system import ConstrainedSystem, FusedTerms
 from settether.integrator.tangent import Tangent
 

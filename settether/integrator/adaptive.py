@@ -63,13 +63,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
-from settether.integrator.ali3p import Observer, step_with_powers
-from settether.integrator.linalg import max_abs
-from settether.integrator.options import SAME_STEP, Ali3pOptions
+from settether.integrator.ali3p import Observer, step, step_failure
+from settether.integrator.compiled_adaptive import AdaptiveChunk, AdaptiveStepper
+from settether.integrator.options import Ali3pOptions
 from settether.integrator.results import (
     ConvergenceError,
     IntegrationResult,
@@ -78,87 +78,31 @@ from settether.integrator.results import (
     StepReport,
     StepState,
 )
+from settether.integrator.step_control import (
+    StepControl,
+    error_estimate,
+    next_proposal,
+    predicted,
+    step_toward,
+)
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.tangent import Tangent
 
 __all__ = ["StepControl", "integrate_adaptive", "local_error", "stop_times"]
 
 
-@dataclass(frozen=True, kw_only=True, eq=False)
-class StepControl:
-    """Tolerance, bounds and factors of the step-size controller (module docstring)."""
-
-    #: local error allowed per step, units of the measured coordinates (m for a tether)
-    tolerance: float
-    #: s (n_q,): the weight of each coordinate's local error, units of the tolerance per unit
-    #: of the coordinate (0: not measured); None: 1 for every coordinate
-    scale: np.ndarray | None = None
-    #: size of the first step, s
-    dt_initial: float
-    #: smallest step size the controller chooses, s (a step that lands on a stop may be down
-    #: to half of it)
-    dt_min: float
-    #: largest step size, s
-    dt_max: float = math.inf
-    #: κ: the next step aims at this fraction of the tolerance
-    safety: float = 0.9
-    #: g: the next step is at most this many times the last
-    max_growth: float = 2.0
-    #: s: a step is never shrunk by more than this factor
-    max_shrink: float = 0.2
-    #: the step size is kept until a step is rejected or the controller's factor reaches this:
-    #: every change of Δt kicks the modes the trapezoidal rule does not resolve (ρ∞ = 1)
-    hold: float = 1.5
-    #: a step Newton could not complete is retried at this factor of its size
-    newton_shrink: float = 0.5
-    #: Newton's position tolerance is raised to this fraction of ``tolerance`` (when larger
-    #: than the options'): its stopping error then stays far below the local error allowed,
-    #: and a large step is not held to a tolerance made for the smallest ones (measured on
-    #: set30-super-n6 over 100 s at 1e-5 m, Δt ≈ 0.25 s: 2.1 iterations per step at shares 1e-2
-    #: and 1e-3, 4.7 at the scenario's 3e-10 m)
-    newton_share: float = 1e-2
-
-    def __post_init__(self) -> None:
-        if self.scale is not None:
-            scale = np.array(self.scale, dtype=float)
-            if scale.ndim != 1 or not np.all(scale >= 0.0):
-                raise ValueError("scale must be a 1-D array of non-negative weights")
-            scale.setflags(write=False)
-            object.__setattr__(self, "scale", scale)
-        for name in ("tolerance", "dt_initial", "dt_min"):
-            value = getattr(self, name)
-            if not (value > 0.0 and math.isfinite(value)):
-                raise ValueError(f"{name} must be positive and finite, got {value!r}")
-        if not self.dt_min <= self.dt_initial <= self.dt_max:
-            raise ValueError(
-                f"need dt_min <= dt_initial <= dt_max, got {self.dt_min!r}, "
-                f"{self.dt_initial!r}, {self.dt_max!r}"
-            )
-        if not 0.0 < self.safety < 1.0:
-            raise ValueError(f"safety must be in (0, 1), got {self.safety!r}")
-        if not self.max_growth > 1.0:
-            raise ValueError(f"max_growth must exceed 1, got {self.max_growth!r}")
-        if not 1.0 <= self.hold <= self.max_growth:
-            raise ValueError(f"hold must be in [1, max_growth], got {self.hold!r}")
-        for name in ("max_shrink", "newton_shrink", "newton_share"):
-            if not 0.0 < getattr(self, name) < 1.0:
-                raise ValueError(f"{name} must be in (0, 1), got {getattr(self, name)!r}")
-
-    def factor(self, ratio: float) -> float:
-        """The step-size factor κ (tol/ε)^{1/3}, limited to [s, g], for ratio = ε/tol."""
-        if ratio <= 0.0:
-            return self.max_growth
-        return min(self.max_growth, max(self.max_shrink, self.safety * ratio ** (-1.0 / 3.0)))
-
-
 def local_error(start: StepState, end: StepState, scale: np.ndarray | None = None) -> float:
     """The Zienkiewicz–Xie estimate max|s ⊙ (Δt²/12)(q̈_{n+1} − q̈_n)| of the step start → end
     with the weights s = ``scale`` (1 when None), units of the tolerance."""
-    dt = end.t - start.t
     change = end.qdd - start.qdd
     if scale is not None:
         change = scale * change
-    return dt * dt / 12.0 * max_abs(change)
+    return error_estimate(end.t - start.t, change)
+
+
+def _predictor(state: StepState, dt: float, jerk: np.ndarray | None) -> np.ndarray | None:
+    """qᵖ_{n+1} of the module docstring; None (the Taylor predictor) without a q⃛ estimate."""
+    return None if jerk is None else predicted(state.q, state.qd, state.qdd, dt, jerk)
 
 
 def stop_times(times: Iterable[float], t0: float, t_end: float, spacing: float) -> np.ndarray:
@@ -173,28 +117,6 @@ def stop_times(times: Iterable[float], t0: float, t_end: float, spacing: float) 
     return np.array([*kept, float(t_end)])
 
 
-def _step_toward(t: float, stop: float, proposal: float) -> tuple[float, bool]:
-    """(Δt, lands): the first of the fewest equal steps from t to ``stop`` no longer than
-    ``proposal``; when it is the last, Δt is nudged so that t + Δt == stop exactly."""
-    remaining = stop - t
-    pieces = max(1, math.ceil(remaining / proposal * (1.0 - SAME_STEP)))
-    if pieces > 1:
-        return remaining / pieces, False
-    dt = remaining
-    while t + dt < stop:
-        dt = math.nextafter(dt, math.inf)
-    while t + dt > stop:
-        dt = math.nextafter(dt, 0.0)
-    return dt, True
-
-
-def _predictor(state: StepState, dt: float, jerk: np.ndarray | None) -> np.ndarray | None:
-    """qᵖ_{n+1} of the module docstring; None (the Taylor predictor) without a q⃛ estimate."""
-    if jerk is None:
-        return None
-    return state.q + dt * state.qd + (0.25 * dt * dt) * (2.0 * state.qdd + dt * jerk)
-
-
 def integrate_adaptive(
     system: ConstrainedSystem,
     initial: StepState,
@@ -207,6 +129,7 @@ def integrate_adaptive(
     accepted: Callable[[StepState], None] | None = None,
     record_stops: bool = True,
     chunk_observer: Callable[[int, StepChunk, int], None] | None = None,
+    chunk_steps: int = 20,
 ) -> IntegrationResult:
     """Advance from ``initial`` to exactly ``t_end`` with error-controlled steps.
 
@@ -234,11 +157,13 @@ def integrate_adaptive(
         called as ``accepted(state)`` with every accepted state, before the observer.
     record_stops
         keep the states at the stops in the histories (else only the initial and the last).
-    chunk_observer
-        when given and the system has a compiled step, called as ``chunk_observer(k, chunk,
-        0)`` after every accepted step k with its one-step :class:`~.results.StepChunk` (its
-        state and the powers of its energy balance, from the step's compiled call) *in place
-        of* ``accepted`` and ``observer`` (:func:`~.ali3p.integrate`'s chunks).
+    chunk_observer, chunk_steps
+        when given and the system has a compiled step, the steps are taken up to
+        ``chunk_steps`` accepted ones at a time in one compiled call each
+        (:mod:`~.compiled_adaptive`), and ``chunk_observer(k, chunk, j)`` is called for every
+        accepted step k (row j of its :class:`~.results.StepChunk`: its state, its report with
+        the rejected attempts' work, the powers of its energy balance) *in place of*
+        ``accepted`` and ``observer`` (:func:`~.ali3p.integrate`'s chunks).
 
     Returns
     -------
@@ -251,33 +176,56 @@ def integrate_adaptive(
         raise ValueError(f"t_end = {t_end} must be after the initial time {initial.t}")
     targets = stop_times(stops, initial.t, t_end, control.dt_min)
     newton_tol = max(options.position_tol, control.newton_share * control.tolerance)
-    options = replace(options, position_tol=newton_tol)
+    raised = newton_tol / options.position_tol
+    options = replace(
+        options,
+        position_tol=newton_tol,
+        velocity_tol=raised * options.velocity_tol,
+        acceleration_tol=raised * options.acceleration_tol,
+    )
     rows: list[StepState] = [initial]
-    columns: dict[str, list] = {name: [] for name in _STATS}
+    #: RunStatistics' arrays: per accepted step a value (the Python loop) or per chunk an array
+    columns: dict[str, list] = {name: [] for name in _KINDS}
     tangent = Tangent()
+    compiled = tangent.compiled_of(system) if chunk_observer is not None else None
     state, jerk = initial, None
     proposal = min(control.dt_initial, control.dt_max)
     status, failure = "completed", None
     completed = 0
     started = time.perf_counter()
     try:
-        for stop in targets:
+        if compiled is not None:
+            stepper = AdaptiveStepper(compiled, targets, options, control)
+            while not stepper.finished:
+                steps = stepper.advance(state, chunk_steps)
+                kept = 0
+                try:
+                    for j in range(len(steps.chunk)):
+                        state, kept = steps.chunk.state(j), j + 1
+                        completed += 1
+                        chunk_observer(completed, steps.chunk, j)
+                        if record_stops and steps.lands[j]:
+                            rows.append(state)
+                finally:  # the statistics of the steps observed (an interruption ends them)
+                    _collect(columns, steps, kept)
+                if steps.failure is not None:
+                    raise step_failure(state, steps.failure[4], steps.failure[:4])
+        for stop in [] if compiled is not None else targets:
             lands = False
             while not lands:
                 state, jerk, proposal, lands, row = _accepted_step(
                     system, state, jerk, stop, proposal, options, control, tangent
                 )
                 completed += 1
-                chunk = row.pop("chunk")
+                report = row.pop("report")
+                for name in _REPORT_STATS:
+                    columns[name].append(getattr(report, name))
                 for name, value in row.items():
                     columns[name].append(value)
-                if chunk_observer is not None and chunk is not None:
-                    chunk_observer(completed, chunk, 0)
-                    continue
                 if accepted is not None:
                     accepted(state)
                 if observer is not None:
-                    observer(completed, state, row["report"])
+                    observer(completed, state, report)
             if record_stops:
                 rows.append(state)
     except ConvergenceError as error:
@@ -287,17 +235,14 @@ def integrate_adaptive(
     wall_time = time.perf_counter() - started
     if rows[-1] is not state:
         rows.append(state)
-    reports = columns["report"]
     stats = RunStatistics(
         **{
-            name: np.array([getattr(r, name) for r in reports], dtype=kind)
-            for name, kind in _REPORT_STATS.items()
+            name: np.concatenate([np.atleast_1d(v) for v in values]).astype(_KINDS[name])
+            if values
+            else np.zeros(0, dtype=_KINDS[name])
+            for name, values in columns.items()
         },
         wall_time=wall_time,
-        step_sizes=np.array(columns["dt"], dtype=float),
-        local_errors=np.array(columns["error"], dtype=float),
-        rejected_error=np.array(columns["rejected_error"], dtype=np.int64),
-        rejected_newton=np.array(columns["rejected_newton"], dtype=np.int64),
     )
     return IntegrationResult(
         t=np.array([s.t for s in rows]),
@@ -330,11 +275,11 @@ def _accepted_step(
     wasted = {"iterations": 0, "factorisations": 0, "projection_iterations": 0}
     rejected = {"rejected_error": 0, "rejected_newton": 0}
     while True:
-        dt, lands = _step_toward(state.t, stop, proposal)
+        dt, lands = step_toward(state.t, stop, proposal)
         at_floor = proposal <= control.dt_min
         factorisations = tangent.factorisations
         try:
-            end, report, chunk = step_with_powers(
+            end, report = step(
                 system, state, dt, options.at_step(dt), tangent,
                 predictor=_predictor(state, dt, jerk),
             )  # fmt: skip
@@ -355,17 +300,9 @@ def _accepted_step(
         if ratio <= 1.0:
             break
         if at_floor:
-            raise ConvergenceError(
-                t=state.t,
-                t_failed=state.t,
-                dt=dt,
-                reason=(
-                    f"local error {error:.3g} above the tolerance {control.tolerance:.3g} "
-                    f"at the smallest step dt_min = {control.dt_min:.3g} s"
-                ),
-                iterations=report.iterations,
-                position_change=math.nan,
-                constraint_residual=report.constraint_residual,
+            reason = control.error_at_floor(error)
+            raise step_failure(
+                state, dt, (reason, report.iterations, math.nan, report.constraint_residual)
             )
         for name in wasted:
             wasted[name] += getattr(report, name)
@@ -380,21 +317,31 @@ def _accepted_step(
         velocity_residual=report.velocity_residual,
         acceleration_residual=report.acceleration_residual,
     )
-    if factor >= control.hold and factor * dt > proposal:
-        proposal = min(control.dt_max, factor * dt)
-    row = {"report": total, "dt": dt, "error": error, **rejected, "chunk": chunk}
+    proposal = next_proposal(factor, dt, proposal, control.hold, control.dt_max)
+    row = {"report": total, "step_sizes": dt, "local_errors": error, **rejected}
     return end, (end.qdd - state.qdd) / dt, proposal, lands, row
 
 
-#: RunStatistics arrays taken from the steps' reports, and their dtypes
-_REPORT_STATS = {
-    "iterations": np.int64,
-    "factorisations": np.int64,
-    "projection_iterations": np.int64,
-    "halvings": np.int64,
-    "constraint_residual": float,
-    "velocity_residual": float,
-    "acceleration_residual": float,
-}
-#: the per-step columns collected
-_STATS = ("report", "dt", "error", "rejected_error", "rejected_newton")
+def _collect(columns: dict[str, list], steps: AdaptiveChunk, kept: int) -> None:
+    """Append the statistics of the first ``kept`` steps of ``steps`` to ``columns``."""
+    chunk = steps.chunk
+    for name in _REPORT_STATS:
+        values = np.zeros(kept, np.int64) if name == "halvings" else getattr(chunk, name)[:kept]
+        columns[name].append(values)
+    columns["step_sizes"].append(steps.dt[:kept])
+    columns["local_errors"].append(steps.error[:kept])
+    columns["rejected_error"].append(steps.rejected_error[:kept])
+    columns["rejected_newton"].append(steps.rejected_newton[:kept])
+
+
+#: RunStatistics arrays taken from the steps' reports (no error-controlled step is halved)
+_REPORT_STATS = (
+    "iterations", "factorisations", "projection_iterations", "halvings",
+    "constraint_residual", "velocity_residual", "acceleration_residual",
+)  # fmt: skip
+#: every per-step array of the RunStatistics of a run, and its dtype
+_KINDS = {
+    **dict.fromkeys(_REPORT_STATS[:4], np.int64), **dict.fromkeys(_REPORT_STATS[4:], float),
+    "step_sizes": float, "local_errors": float,
+    "rejected_error": np.int64, "rejected_newton": np.int64,
+}  # fmt: skip

@@ -193,7 +193,7 @@ def step(
     terms = tangent.terms_of(system)
 
     def failure(reason: str) -> ConvergenceError:
-        return _failure(state, dt, (reason, iterations, dq_norm, phi_norm))
+        return step_failure(state, dt, (reason, iterations, dq_norm, phi_norm))
 
     try:
         while True:
@@ -271,7 +271,7 @@ def step(
     return StepState(t=t1, q=q, qd=qd, qdd=qdd, lam=lam), report
 
 
-def _failure(state: StepState, dt: float, failed: tuple) -> ConvergenceError:
+def step_failure(state: StepState, dt: float, failed: tuple) -> ConvergenceError:
     """The :class:`ConvergenceError` of the step of size dt from ``state`` that failed:
     ``failed`` = (reason, iterations, last max|Δq|, max|Φ|)."""
     reason, iterations, dq_norm, phi_norm = failed
@@ -304,7 +304,7 @@ def step_with_powers(
     chunk, failed = compiled.steps(state, np.array([dt]), options, predictor)
     tangent.factorisations = compiled.factorisations
     if failed is not None:
-        raise _failure(state, dt, failed[:4])
+        raise step_failure(state, dt, failed[:4])
     return chunk.state(0), chunk.report(0), chunk
 
 
@@ -494,7 +494,7 @@ def integrate(
             if failed is None:
                 new_state, report = _advance(system, state, dt, options, tangent, 0, accepted)
             else:  # the chunk's failed step, halved
-                error = _failure(state, dt, failed[:4])
+                error = step_failure(state, dt, failed[:4])
                 if options.max_halvings < 1:
                     raise error
                 new_state, report = _halved(

@@ -11,6 +11,8 @@ in the same registers.
   ``int f(const double** arg, double** res, casadi_int* iw, double* w, int mem)``
   (CasADi user guide, "C code generation"); ``arg``/``res`` are arrays of pointers to the
   inputs' and outputs' storage.
+- a system's step-data function (:class:`~.compiled_terms.StepData`) has the signature
+  ``void f(double t, const double* parameters, double* out)``.
 - LAPACK's dgbtrf/dgbtrs (band LU with partial pivoting, and its solve) come from SciPy's
   ``scipy.linalg.cython_lapack``, the LAPACK SciPy itself links, so a factorisation here is the
   one ``scipy.linalg.lapack.dgbtrf`` computes.
@@ -26,7 +28,14 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import get_cython_function_address, intrinsic
 
-__all__ = ["band_factorise", "band_solve", "casadi_address", "casadi_call", "lapack_address"]
+__all__ = [
+    "band_factorise",
+    "band_solve",
+    "casadi_address",
+    "casadi_call",
+    "lapack_address",
+    "step_data_call",
+]
 
 _POINTER = ir.IntType(8).as_pointer()
 
@@ -41,6 +50,22 @@ def casadi_call(typingctx, address, arg, res, iw, w):
         function = builder.inttoptr(args[0], function_type.as_pointer())
         pointers = [builder.inttoptr(value, _POINTER) for value in args[1:]]
         return builder.call(function, [*pointers, ir.Constant(ir.IntType(32), 0)])
+
+    return signature, codegen
+
+
+@intrinsic
+def step_data_call(typingctx, address, t, parameters, out):
+    """``f(t, parameters, out)`` for the step-data function at ``address``."""
+    signature = types.void(types.intp, types.float64, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        double = ir.DoubleType()
+        function_type = ir.FunctionType(ir.VoidType(), [double, _POINTER, _POINTER])
+        function = builder.inttoptr(args[0], function_type.as_pointer())
+        pointers = [builder.inttoptr(value, _POINTER) for value in args[2:]]
+        builder.call(function, [args[1], *pointers])
+        return context.get_dummy_value()
 
     return signature, codegen
 

@@ -27,6 +27,7 @@ from settether.integrator.compiled_calls import (
     band_solve,
     casadi_call,
     lapack_address,
+    step_data_call,
     transpose_flag,
 )
 from settether.integrator.compiled_terms import CompiledPlan
@@ -34,7 +35,16 @@ from settether.integrator.linalg import BandedLU
 from settether.integrator.options import SAME_STEP
 from settether.integrator.results import StepChunk
 
-__all__ = ["FAILURES", "CompiledStepper", "NotBandedError", "compiled_step", "compiled_steps"]
+__all__ = [
+    "FAILURES",
+    "ChunkRows",
+    "CompiledStepper",
+    "NotBandedError",
+    "compiled_step",
+    "compiled_steps",
+    "failure_of",
+    "step_powers",
+]
 
 #: the reasons a step fails, by the compiled step's status code (the Python step words its
 #: failures from these too)
@@ -236,12 +246,13 @@ def _project_onto(
 @njit(cache=True)
 def compiled_step(
     evaluations, pattern, work, tangent_state, tangent_dt, lapack,
-    q_n, qd_n, qdd_n, lam_n, step_data, dt, alpha, tolerances, limits,
+    q_n, qd_n, qdd_n, lam_n, step_data, t, dt, alpha, tolerances, limits,
     q, qd, qdd, lam, report, predictor,
 ):  # fmt: skip
-    """One trapezoidal ALi3-P step of size ``dt`` (:func:`~.ali3p.step`), the new state
-    written into q, q̇, q̈, λ*; Newton starts from ``predictor`` when it has n_q entries, else
-    from q_n + Δt q̇_n + (Δt²/2) q̈_n.
+    """One trapezoidal ALi3-P step of size ``dt`` to the time ``t`` (:func:`~.ali3p.step`),
+    the new state written into q, q̇, q̈, λ*; Newton starts from ``predictor`` when it has n_q
+    entries, else from q_n + Δt q̇_n + (Δt²/2) q̈_n. ``step_data`` = (address, parameters) of
+    the system's step-data function (:class:`~.compiled_terms.StepData`).
 
     ``tangent_state`` = [factorisation valid, factorisations, back-off, fresh steps due],
     ``tangent_dt`` = [Δt of the factorisation]; ``tolerances`` = [position, constraint,
@@ -269,7 +280,7 @@ def compiled_step(
     position_tol, constraint_tol = tolerances[0], tolerances[1]
     contraction_limit = tolerances[4]
     max_iterations = limits[0]
-    s[3 * n_q + n_c : 3 * n_q + n_c + step_data.size] = step_data
+    step_data_call(step_data[0], t, step_data[1].ctypes.data, s.ctypes.data + 8 * (3 * n_q + n_c))
     h = 0.25 * dt * dt
     c1 = 2.0 / dt
     c2 = 4.0 / (dt * dt)
@@ -418,45 +429,57 @@ def _power(evaluation, s, d, v, sign):
 
 
 @njit(cache=True)
-def compiled_steps(
-    evaluations, power_terms, pattern, work, tangent_state, tangent_dt, lapack,
-    q0, qd0, qdd0, lam0, step_data, dts, alpha, tolerances, limits,
-    Q, QD, QDD, LAM, reports, powers, predictor,
-):  # fmt: skip
-    """Steps k = 0 … K − 1 of sizes ``dts`` (K,) from (q0, q̇0, q̈0, λ0), one
-    :func:`compiled_step` each (the first from ``predictor`` as there), their states written
-    into the rows of Q, QD, QDD, LAM, their reports into ``reports`` (K, 9); stops at the
-    first step that fails. ``powers`` (K, 3) ←
-    per step the drive's λ*ᵀΦ_t and the external forces' q̇ᵀQ_ext at its end, and the damping's
-    −q̇ᵀQ_d(q̇) at its mid-step velocity q̇_{n+½} = (q̇_n + q̇_{n+1})/2 (the trapezoidal
-    rule's dissipation). Returns the number of steps completed."""
+def step_powers(power_terms, work, n_q, n_c, qd_n, q, qd, qdd, lam, powers, middle):
+    """``powers`` (3,) ← the drive's λ*ᵀΦ_t and the external forces' q̇ᵀQ_ext at the end
+    (q, q̇, q̈, λ*) of the step just taken (Φ_t as its velocity projection left it), and the
+    damping's −q̇ᵀQ_d(q̇) at its mid-step velocity q̇_{n+½} = (q̇_n + q̇_{n+1})/2 (the
+    trapezoidal rule's dissipation); ``middle`` (n_q,) scratch."""
     external, damping = power_terms
-    n_q, n_c = q0.size, lam0.size
     s, d_time = work[0], work[3]
-    d_external, d_damping = work[26], work[27]
+    drive = 0.0
+    for i in range(n_c):
+        drive += lam[i] * d_time[i]
+    _load(s, n_q, n_c, q, qd, qdd, lam)
+    powers[0] = drive
+    powers[1] = _power(external, s, work[26], qd, 1.0)
+    for i in range(n_q):
+        middle[i] = 0.5 * (qd_n[i] + qd[i])
+    s[n_q : 2 * n_q] = middle
+    powers[2] = _power(damping, s, work[27], middle, -1.0)
+
+
+@njit(cache=True)
+def compiled_steps(
+    evaluations, power_terms, pattern, work, tangent_state, tangent_dt, lapack, step_data,
+    t0, q0, qd0, qdd0, lam0, dts, alpha, tolerances, limits,
+    T, Q, QD, QDD, LAM, reports, powers, predictor,
+):  # fmt: skip
+    """Steps k = 0 … K − 1 of sizes ``dts`` (K,) from (t0, q0, q̇0, q̈0, λ0), one
+    :func:`compiled_step` each (the first from ``predictor`` as there), their end times
+    t_k = t_{k−1} + Δt_k written into T and their states into the rows of Q, QD, QDD, LAM,
+    their reports into ``reports`` (K, 9) and the powers of their energy balance into
+    ``powers`` (K, 3) (:func:`step_powers`); stops at the first step that fails. Returns the
+    number of steps completed."""
+    n_q, n_c = q0.size, lam0.size
     middle = np.empty(n_q)
+    time = t0
     for k in range(dts.size):
         if k == 0:
             q_n, qd_n, qdd_n, lam_n = q0, qd0, qdd0, lam0
         else:
             q_n, qd_n, qdd_n, lam_n = Q[k - 1], QD[k - 1], QDD[k - 1], LAM[k - 1]
+        time = time + dts[k]
+        T[k] = time
         compiled_step(
             evaluations, pattern, work, tangent_state, tangent_dt, lapack,
-            q_n, qd_n, qdd_n, lam_n, step_data[k], dts[k], alpha, tolerances, limits,
+            q_n, qd_n, qdd_n, lam_n, step_data, time, dts[k], alpha, tolerances, limits,
             Q[k], QD[k], QDD[k], LAM[k], reports[k], predictor if k == 0 else middle[:0],
         )  # fmt: skip
         if reports[k, 0] != 0:
             return k
-        drive = 0.0
-        for i in range(n_c):
-            drive += LAM[k, i] * d_time[i]
-        _load(s, n_q, n_c, Q[k], QD[k], QDD[k], LAM[k])
-        powers[k, 0] = drive
-        powers[k, 1] = _power(external, s, d_external, QD[k], 1.0)
-        for i in range(n_q):
-            middle[i] = 0.5 * (qd_n[i] + QD[k, i])
-        s[n_q : 2 * n_q] = middle
-        powers[k, 2] = _power(damping, s, d_damping, middle, -1.0)
+        step_powers(
+            power_terms, work, n_q, n_c, qd_n, Q[k], QD[k], QDD[k], LAM[k], powers[k], middle
+        )
     return dts.size
 
 
@@ -543,10 +566,11 @@ class CompiledStepper:
             vector(plan.external_forces.size), vector(plan.damping_forces.size),
         )  # fmt: skip
         self._lapack = np.array([lapack_address("dgbtrf"), lapack_address("dgbtrs")])
+        self._step_data = (plan.step_data.address, plan.step_data.parameters.copy())
         #: [factorisation valid, factorisations, back-off, fresh steps due]
         self._tangent_state = np.array([0, 0, 1, 0], dtype=np.int64)
         self._tangent_dt = np.array([np.nan])
-        #: the last options object seen and its arrays (:meth:`_settings`)
+        #: the last options object seen and its arrays (:meth:`settings`)
         self._options: tuple | None = None
 
     @property
@@ -563,7 +587,7 @@ class CompiledStepper:
         self._work[23][:] = 0.0
         self._work[24][:] = 0.0
 
-    def _settings(self, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def settings(self, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(α per constraint, tolerances, limits) of ``options`` as the compiled step takes
         them (kept for the last options object seen)."""
         if self._options is None or self._options[0] is not options:
@@ -579,40 +603,64 @@ class CompiledStepper:
             self._options = (options, (alpha, tolerances, limits))
         return self._options[1]
 
+    @property
+    def arguments(self) -> tuple:
+        """The leading arguments of :func:`compiled_steps` (and of the error-controlled loop of
+        :mod:`~.compiled_adaptive`): the evaluations, the power terms, the patterns, the
+        working storage, the tangent's state and step size, LAPACK's routines, the step data."""
+        return (
+            self._evaluations, self._power_terms, self._pattern, self._work,
+            self._tangent_state, self._tangent_dt, self._lapack, self._step_data,
+        )  # fmt: skip
+
     def steps(
         self, state, dts: np.ndarray, options, predictor: np.ndarray | None = None
     ) -> tuple[StepChunk, tuple | None]:
         """Steps of sizes ``dts`` from ``state`` in one compiled call (:func:`compiled_steps`;
         the first from ``predictor`` when given): the :class:`~.results.StepChunk` of those
-        completed, and the failure of the first that failed (as :meth:`step`'s, and the
-        factorisations it made), or None."""
-        alpha, tolerances, limits = self._settings(options)
-        count, n_q, n_c = dts.size, state.q.size, state.lam.size
-        Q, QD, QDD = np.empty((count, n_q)), np.empty((count, n_q)), np.empty((count, n_q))
-        LAM, reports, powers = np.empty((count, n_c)), np.zeros((count, 9)), np.zeros((count, 3))
-        t, time = np.empty(count), state.t
-        for j, dt in enumerate(dts):
-            time = time + float(dt)  # as the one-step path sums them
-            t[j] = time
-        data = np.array([self.plan.step_data(end) for end in t])
+        completed, and the failure of the first that failed (:func:`failure_of`), or None."""
+        alpha, tolerances, limits = self.settings(options)
+        rows = ChunkRows(dts.size, state.q.size, state.lam.size)
         done = compiled_steps(
-            self._evaluations, self._power_terms, self._pattern, self._work,
-            self._tangent_state, self._tangent_dt, self._lapack, state.q, state.qd, state.qdd,
-            state.lam, data, np.ascontiguousarray(dts, dtype=float), alpha, tolerances,
-            limits, Q, QD, QDD, LAM, reports, powers, _predictor_argument(predictor),
+            *self.arguments, state.t, state.q, state.qd, state.qdd, state.lam,
+            np.ascontiguousarray(dts, dtype=float), alpha, tolerances, limits, *rows.outputs,
+            _predictor_argument(predictor),
         )  # fmt: skip
-        chunk = StepChunk(
-            t=t[:done], q=Q[:done], qd=QD[:done], qdd=QDD[:done], lam=LAM[:done],
-            iterations=reports[:done, 1].astype(np.int64),
-            factorisations=reports[:done, 2].astype(np.int64),
-            projection_iterations=reports[:done, 3].astype(np.int64),
-            constraint_residual=reports[:done, 4], velocity_residual=reports[:done, 5],
-            acceleration_residual=reports[:done, 6], drive_power=powers[:done, 0],
-            external_power=powers[:done, 1], damping_power=powers[:done, 2],
+        failed = None if done == dts.size else failure_of(rows.reports[done])
+        return rows.chunk(done), failed
+
+
+class ChunkRows:
+    """The output rows of a compiled chunk of up to ``count`` steps: times, states, reports
+    (9 per step) and powers (3 per step)."""
+
+    def __init__(self, count: int, n_q: int, n_c: int) -> None:
+        self.t = np.empty(count)
+        self.q, self.qd, self.qdd = (np.empty((count, n_q)) for _ in range(3))
+        self.lam = np.empty((count, n_c))
+        self.reports, self.powers = np.zeros((count, 9)), np.zeros((count, 3))
+
+    @property
+    def outputs(self) -> tuple[np.ndarray, ...]:
+        """T, Q, QD, QDD, LAM, reports, powers as :func:`compiled_steps` takes them."""
+        return self.t, self.q, self.qd, self.qdd, self.lam, self.reports, self.powers
+
+    def chunk(self, done: int) -> StepChunk:
+        """The :class:`~.results.StepChunk` of the first ``done`` rows."""
+        reports, powers = self.reports[:done], self.powers[:done]
+        return StepChunk(
+            t=self.t[:done], q=self.q[:done], qd=self.qd[:done], qdd=self.qdd[:done],
+            lam=self.lam[:done], iterations=reports[:, 1].astype(np.int64),
+            factorisations=reports[:, 2].astype(np.int64),
+            projection_iterations=reports[:, 3].astype(np.int64),
+            constraint_residual=reports[:, 4], velocity_residual=reports[:, 5],
+            acceleration_residual=reports[:, 6], drive_power=powers[:, 0],
+            external_power=powers[:, 1], damping_power=powers[:, 2],
         )  # fmt: skip
-        if done == count:
-            return chunk, None
-        report = reports[done]
-        reason = FAILURES[int(report[0])].format(value=report[8])
-        failed = (reason, int(report[1]), float(report[7]), float(report[4]), int(report[2]))
-        return chunk, failed
+
+
+def failure_of(report: np.ndarray) -> tuple[str, int, float, float, int]:
+    """(reason, Newton iterations, last max|Δq|, max|Φ|, factorisations made) of a failed
+    step's report row (:func:`compiled_step`)."""
+    reason = FAILURES[int(report[0])].format(value=report[8])
+    return reason, int(report[1]), float(report[7]), float(report[4]), int(report[2])

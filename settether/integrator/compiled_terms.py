@@ -11,13 +11,13 @@ with s = [q | q̇ | q̈ | λ* | step data | constants] (:class:`SourceLayout`). 
 four (:class:`CompiledPlan`): the Newton residual's parts [M q̈ − Q | Φ | values of Φ_q], the
 tangent's matrices [M | ∂Q/∂q | ∂Q/∂q̇ | ∂(M q̈)/∂q | Σ λ_k ∂²Φ_k/∂q²] (values on CSR
 patterns), Φ_t and the acceleration terms γ = (Φ_q q̇)_q q̇ + 2Φ_qt q̇ + Φ_tt. Time enters only
-through the step data, evaluated once per step in Python (the prescribed motion, loads).
+through the step data (the prescribed motion, loads): a compiled function of t
+(:class:`StepData`), evaluated once per step inside the compiled loop.
 """
 
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -33,8 +33,15 @@ __all__ = [
     "CompiledTerms",
     "Evaluation",
     "SourceLayout",
+    "StepData",
     "TangentTerm",
 ]
+
+#: the C signature of a step-data function: ``void f(double t, const double* parameters,
+#: double* out)``
+STEP_DATA_SIGNATURE = ctypes.CFUNCTYPE(
+    None, ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double)
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -174,6 +181,32 @@ class TangentTerm:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
+class StepData:
+    """The step data at time t: ``size`` values written by the compiled C function at
+    ``address`` (:data:`STEP_DATA_SIGNATURE`) from t and ``parameters``. The compiled step
+    calls it by address; :meth:`__call__` calls the same function from Python."""
+
+    address: int
+    parameters: np.ndarray
+    size: int
+
+    def __post_init__(self) -> None:
+        parameters = np.array(self.parameters, dtype=float)
+        parameters.setflags(write=False)
+        object.__setattr__(self, "parameters", parameters)
+        object.__setattr__(self, "_function", STEP_DATA_SIGNATURE(self.address))
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The step data at t, s, (size,)."""
+        out = np.empty(self.size)
+        pointer = ctypes.POINTER(ctypes.c_double)
+        self._function(
+            float(t), self.parameters.ctypes.data_as(pointer), out.ctypes.data_as(pointer)
+        )
+        return out
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class CompiledPlan:
     """Everything the compiled step needs of a system (module docstring).
 
@@ -192,7 +225,7 @@ class CompiledPlan:
     jacobian_indptr: np.ndarray
     jacobian_indices: np.ndarray
     #: the step data at time t, (n_step,)
-    step_data: Callable[[float], np.ndarray]
+    step_data: StepData
     #: the constants, (n_constant,)
     constants: np.ndarray
     #: the external forces Q_ext(q, t) (n_q) whose power q̇ᵀQ_ext a run integrates (size 0:

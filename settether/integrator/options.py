@@ -10,7 +10,14 @@ import numpy as np
 #: factorisation or the options built for one serve the other)
 SAME_STEP = 1e-9
 
-__all__ = ["Ali3pOptions"]
+__all__ = ["Ali3pOptions", "step_sized"]
+
+
+def step_sized(ratio, alpha, velocity_tol, acceleration_tol):
+    """(α, velocity_tol, acceleration_tol) of :meth:`Ali3pOptions.at_step` for ``ratio`` =
+    Δt_options / Δt (plain arithmetic: the compiled error-controlled loop,
+    :mod:`~.compiled_adaptive`, compiles this same function)."""
+    return alpha * ratio * ratio, velocity_tol * ratio, acceleration_tol * ratio * ratio
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -85,13 +92,11 @@ class Ali3pOptions:
         projection iterations contract as fast at every step size as at ``self.dt``)."""
         if self._at_step is not None and abs(dt - self._at_step[0]) <= SAME_STEP * dt:
             return self._at_step[1]  # the last step size asked for (steps repeat it)
-        ratio = self.dt / dt
+        alpha, velocity_tol, acceleration_tol = step_sized(
+            self.dt / dt, self.alpha, self.velocity_tol, self.acceleration_tol
+        )
         sized = replace(
-            self,
-            dt=dt,
-            alpha=self.alpha * ratio * ratio,
-            velocity_tol=self.velocity_tol * ratio,
-            acceleration_tol=self.acceleration_tol * ratio * ratio,
+            self, dt=dt, alpha=alpha, velocity_tol=velocity_tol, acceleration_tol=acceleration_tol
         )
         object.__setattr__(self, "_at_step", (dt, sized))
         return sized

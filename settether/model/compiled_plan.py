@@ -10,7 +10,8 @@ The same algebra as :meth:`~settether.model.system.TetherSystem.newton_terms` an
   ∂(M q̈)/∂q on the x-blocks, Σ λ_k ∂²Φ_k/∂y² on the y-blocks; M_disk as a constant;
 - Φ_t = [−ṗ_0(t), 0] and γ = [−p̈_0(t), γ_1 … γ_n] (``constraint_terms`` kernel).
 
-The step data are [p_0(t), ṗ_0(t), p̈_0(t), f(t)] (39 values); the constants a_ref.
+The step data are [p_0(t), ṗ_0(t), p̈_0(t), f(t)] (39 values, :mod:`~settether.model.step_data`);
+the constants a_ref.
 Φ_q and the tangent's terms are held on their structurally nonzero entries (the kernels'
 blocks are stored dense; 40 % of the tangent's and 21 % of Φ_q's entries are structurally
 nonzero at n = 6): they are found by evaluating them at random states, an entry nonzero at
@@ -32,13 +33,11 @@ from settether.integrator.compiled_terms import (
     SourceLayout,
     TangentTerm,
 )
-from settether.model import drive
 from settether.model.layout import SECTION, BlockPattern
+from settether.model.step_data import STEP_DATA, tether_step_data
 
 __all__ = ["tether_plan"]
 
-#: step data: p_0, ṗ_0, p̈_0 (12 each) and the drag f (3)
-STEP_DATA = 3 * SECTION + 3
 #: random states at which Φ_q and the tangent are evaluated to find their structural zeros
 PROBES = 3
 
@@ -159,11 +158,6 @@ def tether_plan(system) -> CompiledPlan | None:
         size=n_q,
         kernel=kernel("damping", [x_index + src.qd], [x_index, drop]),
     )
-    spin, force = system.scenario.spin, system.scenario.drag.force
-
-    def step_data(t: float) -> np.ndarray:
-        return np.concatenate([drive.section_motion(spin, t), np.ravel(force(t))])
-
     return CompiledPlan(
         layout=src,
         residual=residual,
@@ -173,7 +167,7 @@ def tether_plan(system) -> CompiledPlan | None:
         acceleration_terms=acceleration,
         jacobian_indptr=jac_indptr,
         jacobian_indices=jac_indices,
-        step_data=step_data,
+        step_data=tether_step_data(system.scenario),
         constants=system.a_ref.T.ravel(),
         external_forces=external if system.scenario.drag.enabled else Evaluation(size=0),
         damping_forces=damping,

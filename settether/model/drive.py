@@ -7,21 +7,35 @@ profile (MODEL.md §1, docs/coordinates.md):
 
 So Φ_q = I on p_0, Φ_t = −ṗ_0(t), Φ_qt = 0 and Φ_tt = −p̈_0(t), with ṗ_0 = θ̇ p_0′(θ) and
 p̈_0 = θ̈ p_0′(θ) + θ̇² p_0″(θ).
+
+:func:`motion` is compiled by Numba (cached on disk): the compiled step's step data
+(:mod:`~settether.model.step_data`) calls this same function.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from settether.scenario import Spin
 
 
+@njit(cache=True)
 def _section(theta: float, derivative: int) -> np.ndarray:
     """d^k p_0/dθ^k for k = ``derivative`` (0, 1, 2): the rotation part only changes."""
     c = np.cos(theta + derivative * np.pi / 2.0)
     s = np.sin(theta + derivative * np.pi / 2.0)
     axis = 1.0 if derivative == 0 else 0.0
     return np.array([0.0, 0.0, 0.0, c, 0.0, -s, 0.0, axis, 0.0, s, 0.0, c])
+
+
+@njit(cache=True)
+def motion(theta: float, rate: float, acceleration: float) -> np.ndarray:
+    """[p_0, ṗ_0, p̈_0], (36,), at the spin angle θ, rate θ̇ and acceleration θ̈."""
+    first = _section(theta, 1)
+    return np.concatenate((
+        _section(theta, 0), rate * first, acceleration * first + rate**2 * _section(theta, 2),
+    ))  # fmt: skip
 
 
 def section_position(spin: Spin, t: float) -> np.ndarray:
@@ -36,12 +50,7 @@ def section_velocity(spin: Spin, t: float) -> np.ndarray:
 
 def section_motion(spin: Spin, t: float) -> np.ndarray:
     """[p_0(t), ṗ_0(t), p̈_0(t)], (36,): the three above with θ, θ̇, θ̈ evaluated once."""
-    theta, rate = spin.angle(t), spin.rate(t)
-    first = _section(theta, 1)
-    return np.concatenate([
-        _section(theta, 0), rate * first,
-        spin.acceleration(t) * first + rate**2 * _section(theta, 2),
-    ])  # fmt: skip
+    return motion(*spin.motion(t))
 
 
 def section_acceleration(spin: Spin, t: float) -> np.ndarray:

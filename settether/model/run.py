@@ -126,7 +126,7 @@ def run(
             result = integrate_adaptive(
                 system, state, solver.t_end, options, step_control(scenario, system),
                 stops=stop_times(scenario), observer=observe, accepted=accept,
-                record_stops=False, chunk_observer=observe_chunk,
+                record_stops=False, chunk_observer=observe_chunk, chunk_steps=CHUNK_STEPS,
             )  # fmt: skip
         else:
             result = integrate(

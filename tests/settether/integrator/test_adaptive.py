@@ -14,7 +14,8 @@ from settether.integrator import (
     integrate,
     integrate_adaptive,
 )
-from settether.integrator.adaptive import _step_toward, local_error, stop_times
+from settether.integrator.adaptive import local_error, stop_times
+from settether.integrator.step_control import step_toward
 from tests.settether.integrator.rigid_benchmarks import four_bar, four_bar_coordinates
 from tests.settether.integrator.test_ali3p_mechanisms import (
     BAR,
@@ -109,7 +110,7 @@ def test_steps_toward_a_stop_are_equal_and_none_shorter_than_half_the_proposal()
     t, stop, proposal = 0.3, 1.0, 0.3
     sizes = []
     while True:
-        dt, lands = _step_toward(t, stop, proposal)
+        dt, lands = step_toward(t, stop, proposal)
         sizes.append(dt)
         t += dt
         if lands:

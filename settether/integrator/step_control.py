@@ -1,0 +1,154 @@
+"""The step-size controller of the error-controlled steps (:mod:`~.adaptive`): its settings
+and the decisions of one step, compiled by Numba so that the Python loop of
+:func:`~.adaptive.integrate_adaptive` and the compiled one of :mod:`~.compiled_adaptive`
+take the same decisions from the same functions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from settether.integrator.options import SAME_STEP
+
+__all__ = [
+    "StepControl",
+    "error_estimate",
+    "growth_factor",
+    "next_proposal",
+    "predicted",
+    "step_toward",
+]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class StepControl:
+    """Tolerance, bounds and factors of the step-size controller (:mod:`~.adaptive`)."""
+
+    #: local error allowed per step, units of the measured coordinates (m for a tether)
+    tolerance: float
+    #: s (n_q,): the weight of each coordinate's local error, units of the tolerance per unit
+    #: of the coordinate (0: not measured); None: 1 for every coordinate
+    scale: np.ndarray | None = None
+    #: size of the first step, s
+    dt_initial: float
+    #: smallest step size the controller chooses, s (a step that lands on a stop may be down
+    #: to half of it)
+    dt_min: float
+    #: largest step size, s
+    dt_max: float = math.inf
+    #: κ: the next step aims at this fraction of the tolerance
+    safety: float = 0.9
+    #: g: the next step is at most this many times the last
+    max_growth: float = 2.0
+    #: s: a step is never shrunk by more than this factor
+    max_shrink: float = 0.2
+    #: the step size is kept until a step is rejected or the controller's factor reaches this:
+    #: every change of Δt kicks the modes the trapezoidal rule does not resolve (ρ∞ = 1)
+    hold: float = 1.5
+    #: a step Newton could not complete is retried at this factor of its size
+    newton_shrink: float = 0.5
+    #: Newton's position tolerance is raised to this fraction of ``tolerance`` (when larger
+    #: than the options'): its stopping error then stays far below the local error allowed,
+    #: and a large step is not held to a tolerance made for the smallest ones (measured on
+    #: set30-super-n6 over 100 s at 1e-5 m, Δt ≈ 0.25 s: 2.1 iterations per step at shares 1e-2
+    #: and 1e-3, 4.7 at the scenario's 3e-10 m)
+    newton_share: float = 1e-2
+
+    def __post_init__(self) -> None:
+        if self.scale is not None:
+            scale = np.array(self.scale, dtype=float)
+            if scale.ndim != 1 or not np.all(scale >= 0.0):
+                raise ValueError("scale must be a 1-D array of non-negative weights")
+            scale.setflags(write=False)
+            object.__setattr__(self, "scale", scale)
+        for name in ("tolerance", "dt_initial", "dt_min"):
+            value = getattr(self, name)
+            if not (value > 0.0 and math.isfinite(value)):
+                raise ValueError(f"{name} must be positive and finite, got {value!r}")
+        if not self.dt_min <= self.dt_initial <= self.dt_max:
+            raise ValueError(
+                f"need dt_min <= dt_initial <= dt_max, got {self.dt_min!r}, "
+                f"{self.dt_initial!r}, {self.dt_max!r}"
+            )
+        if not 0.0 < self.safety < 1.0:
+            raise ValueError(f"safety must be in (0, 1), got {self.safety!r}")
+        if not self.max_growth > 1.0:
+            raise ValueError(f"max_growth must exceed 1, got {self.max_growth!r}")
+        if not 1.0 <= self.hold <= self.max_growth:
+            raise ValueError(f"hold must be in [1, max_growth], got {self.hold!r}")
+        for name in ("max_shrink", "newton_shrink", "newton_share"):
+            if not 0.0 < getattr(self, name) < 1.0:
+                raise ValueError(f"{name} must be in (0, 1), got {getattr(self, name)!r}")
+
+    def factor(self, ratio: float) -> float:
+        """The step-size factor κ (tol/ε)^{1/3}, limited to [s, g], for ratio = ε/tol."""
+        return growth_factor(ratio, self.safety, self.max_shrink, self.max_growth)
+
+    def error_at_floor(self, error: float) -> str:
+        """The reason a step whose error estimate is ``error`` fails at Δt_min."""
+        return (
+            f"local error {error:.3g} above the tolerance {self.tolerance:.3g} "
+            f"at the smallest step dt_min = {self.dt_min:.3g} s"
+        )
+
+    def parameters(self) -> np.ndarray:
+        """[tolerance, Δt_min, Δt_max, κ, g, s, hold, newton_shrink]: the controller as
+        the compiled loop takes it (:mod:`~.compiled_adaptive`)."""
+        return np.array([
+            self.tolerance, self.dt_min, self.dt_max, self.safety, self.max_growth,
+            self.max_shrink, self.hold, self.newton_shrink,
+        ])  # fmt: skip
+
+
+@njit(cache=True)
+def growth_factor(ratio: float, safety: float, max_shrink: float, max_growth: float) -> float:
+    """κ (tol/ε)^{1/3} limited to [s, g] (``max_shrink``, ``max_growth``), for ratio = ε/tol
+    (e = O(Δt³))."""
+    if ratio <= 0.0:
+        return max_growth
+    return min(max_growth, max(max_shrink, safety * ratio ** (-1.0 / 3.0)))
+
+
+@njit(cache=True)
+def next_proposal(factor: float, dt: float, proposal: float, hold: float, dt_max: float) -> float:
+    """The step size proposed after an accepted step of size ``dt`` whose error allows
+    ``factor``: Δt is held (``proposal``) unless the factor reaches ``hold`` and grows it."""
+    if factor >= hold and factor * dt > proposal:
+        return min(dt_max, factor * dt)
+    return proposal
+
+
+@njit(cache=True)
+def error_estimate(dt: float, change: np.ndarray) -> float:
+    """The Zienkiewicz–Xie estimate (Δt²/12) max|s ⊙ (q̈_{n+1} − q̈_n)| of a step of size
+    ``dt`` from ``change`` = s ⊙ (q̈_{n+1} − q̈_n) (:mod:`~.adaptive`), units of the tolerance."""
+    return dt * dt / 12.0 * (np.max(np.abs(change)) if change.size else 0.0)
+
+
+@njit(cache=True)
+def step_toward(t: float, stop: float, proposal: float) -> tuple[float, bool]:
+    """(Δt, lands): the first of the fewest equal steps from t to ``stop`` no longer than
+    ``proposal``; when it is the last, Δt is nudged so that t + Δt == stop exactly."""
+    remaining = stop - t
+    pieces = max(1, math.ceil(remaining / proposal * (1.0 - SAME_STEP)))
+    if pieces > 1:
+        return remaining / pieces, False
+    dt = remaining
+    while t + dt < stop:
+        dt = np.nextafter(dt, math.inf)
+    while t + dt > stop:
+        dt = np.nextafter(dt, 0.0)
+    return dt, True
+
+
+@njit(cache=True)
+def predicted(
+    q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, dt: float, jerk: np.ndarray
+) -> np.ndarray:
+    """qᵖ_{n+1} = q_n + Δt q̇_n + (Δt²/4)(2 q̈_n + Δt q⃛_n): the trapezoidal rule's solution
+    for the acceleration extrapolated with ``jerk`` = q⃛_n (:mod:`~.adaptive`)."""
+    return q + dt * qd + (0.25 * dt * dt) * (2.0 * qdd + dt * jerk)

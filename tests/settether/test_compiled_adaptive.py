@@ -1,0 +1,105 @@
+"""Error-controlled steps taken in compiled chunks (settether.integrator.compiled_adaptive)
+against the Python loop of settether.integrator.adaptive taking the same compiled steps one
+call at a time: the same step sizes, error estimates, rejections, failures and states; and the
+step data the compiled loop computes itself (settether.model.step_data) against the drive and
+drag the Python step evaluates."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from settether import api
+from settether.integrator import consistent_initial_state, integrate_adaptive
+from settether.model import drive
+from settether.model.config import integrator_options, step_control
+from settether.model.run import build_system
+from settether.model.step_data import tether_step_data
+
+# the tether (n = 3) spun up over 4 s with the drag on; with 3 Newton iterations allowed, steps
+# are rejected both for their error and by Newton
+OVERRIDES = [
+    "ffrf.substructures=3", "drag.enabled=true",
+    "drag.force_per_length=1e-3", "spin.ramp_time=4", "solver.adaptive=true",
+    "solver.error_tolerance=1e-6",
+]  # fmt: skip
+T_END = 8.0
+STOPS = [0.3, 1.0, 2.5, 2.5 + 1e-9, 5.0]
+
+
+@pytest.fixture(scope="module")
+def case():
+    scenario = api.load("quick", OVERRIDES)
+    system, q0 = build_system(scenario)
+    options = integrator_options(scenario, system, q0)
+    initial = consistent_initial_state(system, q0, np.zeros_like(q0), options=options)
+    return scenario, system, options, initial
+
+
+def run(case, chunk_steps=None, max_iterations=3, **changes):
+    """The run in compiled chunks of ``chunk_steps`` (None: the Python loop), its states."""
+    scenario, system, options, initial = case
+    options = dataclasses.replace(options, max_iterations=max_iterations)
+    control = dataclasses.replace(step_control(scenario, system), **changes)
+    states = []
+    if chunk_steps is None:
+        observed = {"observer": lambda k, state, report: states.append(state)}
+    else:
+        observed = {
+            "chunk_observer": lambda k, chunk, j: states.append(chunk.state(j)),
+            "chunk_steps": chunk_steps,
+        }
+    result = integrate_adaptive(system, initial, T_END, options, control, stops=STOPS, **observed)
+    return result, states
+
+
+@pytest.mark.parametrize("chunk_steps", [1, 7])
+def test_chunked_error_controlled_steps_are_the_python_loops(case, chunk_steps):
+    python, python_states = run(case, None)
+    compiled, compiled_states = run(case, chunk_steps)
+    assert python.status == compiled.status == "completed"
+    stats, reference = compiled.stats, python.stats
+    assert reference.rejected_error.sum() > 0 and reference.rejected_newton.sum() > 0
+    for name in ("rejected_error", "rejected_newton", "iterations", "factorisations"):
+        np.testing.assert_array_equal(getattr(stats, name), getattr(reference, name), name)
+    np.testing.assert_array_equal(stats.projection_iterations, reference.projection_iterations)
+    # the same step sizes (the stops hit exactly) and error estimates, to round-off
+    np.testing.assert_array_equal(stats.step_sizes, reference.step_sizes)
+    np.testing.assert_allclose(stats.local_errors, reference.local_errors, rtol=1e-9)
+    np.testing.assert_array_equal(compiled.t, python.t)
+    assert [s.t for s in compiled_states] == [s.t for s in python_states]
+    for got, want in zip(compiled_states, python_states, strict=True):
+        np.testing.assert_allclose(got.q, want.q, rtol=0, atol=1e-12)
+    kept = set(STOPS) - {2.5 + 1e-9}  # closer than Δt_min to the one before: dropped
+    assert kept <= {s.t for s in compiled_states} and compiled.final.t == T_END
+
+
+@pytest.mark.parametrize(
+    ("max_iterations", "reason"),
+    [(3, "Newton did not converge"), (30, "above the tolerance 1e-09 at the smallest step")],
+)
+def test_a_step_rejected_at_the_smallest_step_fails_as_in_the_python_loop(
+    case, max_iterations, reason
+):
+    """Δt_min = Δt_initial = 0.1 s: the first step, rejected by Newton (3 iterations allowed)
+    or for its error (a tolerance of 1e-9 m), is rejected at the floor."""
+    changes = {"dt_initial": 0.1, "dt_min": 0.1, "tolerance": 1e-9}
+    python, _ = run(case, None, max_iterations, **changes)
+    compiled, states = run(case, 20, max_iterations, **changes)
+    assert python.status == compiled.status == "failed" and not states
+    assert str(compiled.failure) == str(python.failure)
+    assert reason in compiled.failure.reason and compiled.failure.dt == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [[], ["spin.profile=linear"], ["drag.enabled=true", "drag.period=7"]],
+)
+def test_the_compiled_step_data_are_the_drive_and_drag_of_the_python_step(overrides):
+    scenario = api.load("quick", ["spin.ramp_time=4", *overrides])
+    data = tether_step_data(scenario)
+    for t in (0.0, 0.7, 3.999, 4.0, 17.3, 1234.5):
+        python = np.concatenate([
+            drive.section_motion(scenario.spin, t), np.ravel(scenario.drag.force(t))
+        ])  # fmt: skip
+        np.testing.assert_array_equal(data(t), python)
