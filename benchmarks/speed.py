@@ -16,8 +16,9 @@ elements) on the paper's supercritical case (set30-super-n6: L = 30 m spun up to
   isolation inside compiled loops, and the ratio step cost / floor;
 - Newton iterations, factorisations and projection solves per step;
 - with ``--paper``: the wall time of ``settether run set30-super-n6`` (1500 s, plots off,
-  results written) on both sides, and of a 20,000 s run of the same case on this code
-  (``--long``), the baseline's projected from its cost per step.
+  results written) on both sides, and of 20,000 s runs of the same case on this code
+  (``--long``): with fixed steps (the baseline's projected from its cost per step) and with
+  ``solver.adaptive`` at its default tolerance.
 
 A step's cost is (cpu(N steps) − cpu(1 step)) / (N − 1) of two runs through
 :func:`settether.api.run`, so the set-up (kernels loaded, initial state) does not count; the
@@ -184,6 +185,7 @@ def _paper(long: bool) -> dict[str, float]:
     cases = {"paper_1500s_seconds": []}
     if long:
         cases["long_20000s_seconds"] = ["solver.t_end=20000"]
+        cases["long_adaptive_20000s_seconds"] = ["solver.t_end=20000", "solver.adaptive=true"]
     for name, overrides in cases.items():
         with tempfile.TemporaryDirectory() as out:
             cpu = time.process_time()
@@ -339,6 +341,8 @@ def _summarise(args, ours: list[dict], theirs: list[dict]) -> dict:
         "paper_1500s_cpu_seconds",
         "long_20000s_seconds",
         "long_20000s_cpu_seconds",
+        "long_adaptive_20000s_seconds",
+        "long_adaptive_20000s_cpu_seconds",
     ):
         if key in ours[0]:
             report[key] = min(r[key] for r in ours)
@@ -385,6 +389,7 @@ def _print(report: dict) -> None:
     for key, label in (
         ("paper_1500s_seconds", "settether run set30-super-n6 (1500 s, plots off)"),
         ("long_20000s_seconds", "set30-super-n6 over 20,000 s"),
+        ("long_adaptive_20000s_seconds", "set30-super-n6 over 20,000 s, solver.adaptive"),
     ):
         if key in report:
             base = report.get(f"baseline_{key}")

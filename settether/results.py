@@ -252,12 +252,13 @@ class RunResult:
         ω_final, the spin-up 2π/ramp_time, the first analytic bending frequency ω₁
         (:func:`settether.analytic.first_bending_frequency`). n · tolerance bounds the Newton
         stopping error of n steps, each leaving the coordinates within tolerance · L of the
-        step's solution. A larger error means motion faster than Ω that Δt does not resolve,
-        or a failing integration: refine ``solver.dt``.
+        step's solution (``solver.tolerance``, or the raised one of an error-controlled run,
+        ``statistics["newton_tolerance"]``). A larger error means motion faster than Ω that Δt
+        does not resolve, or a failing integration: refine ``solver.dt``.
         """
-        return (
-            self.fastest_rate * self.largest_step
-        ) ** 2 + self.steps * self.scenario.solver.tolerance
+        newton = self.statistics.get("newton_tolerance", 0.0)
+        tolerance = max(self.scenario.solver.tolerance, newton)
+        return (self.fastest_rate * self.largest_step) ** 2 + self.steps * tolerance
 
     @property
     def largest_step(self) -> float:

@@ -13,7 +13,7 @@ or, with error-controlled steps that land on the given stop times and on t_end::
     result = integrate_adaptive(system, initial, t_end, options, control, stops=[...])
 """
 
-from settether.integrator.adaptive import integrate_adaptive
+from settether.integrator.adaptive import integrate_adaptive, newton_options
 from settether.integrator.ali3p import Observer, consistent_initial_state, integrate, step
 from settether.integrator.compiled_terms import CompiledPlan, CompiledTerms
 from settether.integrator.options import Ali3pOptions
@@ -49,6 +49,7 @@ __all__ = [
     "effective_mass_penalty",
     "integrate",
     "integrate_adaptive",
+    "newton_options",
     "smallest_scaled_penalty",
     "step",
 ]

@@ -33,7 +33,11 @@ mass, and their curvature, which the tangent leaves out (:mod:`~.ali3p`), stalls
 set30-super-n6 at Δt = 0.5 s the second correction was as large as the first (2e-5 m) and a
 step took 5–13 iterations and 3–8 factorisations; with (Δt²/4) α kept, 2.1 and 1.04 (Δt ≈
 0.25 s, 100 s). Newton's position tolerance is raised to ``newton_share`` × the local
-tolerance (the scenario's 3e-10 m, made for refinement studies, left 4.7 iterations per step).
+tolerance (the scenario's 3e-10 m, made for refinement studies, left 4.7 iterations per step),
+and the tolerances of q̇ and q̈ with it (:func:`newton_options`).
+
+A system with a compiled step takes its steps in compiled chunks (:mod:`~.compiled_adaptive`):
+the same decisions, from the functions of :mod:`~.step_control` this loop calls.
 
 Step-size changes: the trapezoidal rule (ρ∞ = 1) keeps the modes a step does not resolve
 nearly undamped, and each change of Δt excites them (the quasi-static response of a stiff
@@ -88,7 +92,7 @@ from settether.integrator.step_control import (
 from settether.integrator.system import ConstrainedSystem
 from settether.integrator.tangent import Tangent
 
-__all__ = ["StepControl", "integrate_adaptive", "local_error", "stop_times"]
+__all__ = ["StepControl", "integrate_adaptive", "local_error", "newton_options", "stop_times"]
 
 
 def local_error(start: StepState, end: StepState, scale: np.ndarray | None = None) -> float:
@@ -103,6 +107,23 @@ def local_error(start: StepState, end: StepState, scale: np.ndarray | None = Non
 def _predictor(state: StepState, dt: float, jerk: np.ndarray | None) -> np.ndarray | None:
     """qᵖ_{n+1} of the module docstring; None (the Taylor predictor) without a q⃛ estimate."""
     return None if jerk is None else predicted(state.q, state.qd, state.qdd, dt, jerk)
+
+
+def newton_options(options: Ali3pOptions, control: StepControl) -> Ali3pOptions:
+    """``options`` with Newton's position tolerance raised to ``control.newton_share`` × the
+    local tolerance (when larger), and the tolerances of q̇ and q̈ by the same factor: the
+    raised tolerance leaves up to (2/Δt) and (4/Δt²) times its error in q̇ and q̈, and
+    projections held far below that would only add iterations (at 1e-6 m on set30-super-n6
+    over 300 s: 8.8 projection solves per step with the q̇, q̈ tolerances left, 7.1 raised; the
+    steps, their sizes and the contactor unchanged)."""
+    newton_tol = max(options.position_tol, control.newton_share * control.tolerance)
+    raised = newton_tol / options.position_tol
+    return replace(
+        options,
+        position_tol=newton_tol,
+        velocity_tol=raised * options.velocity_tol,
+        acceleration_tol=raised * options.acceleration_tol,
+    )
 
 
 def stop_times(times: Iterable[float], t0: float, t_end: float, spacing: float) -> np.ndarray:
@@ -144,7 +165,8 @@ def integrate_adaptive(
     options
         penalty, tolerances and Newton policy at the step size ``options.dt``; a step of size
         Δt takes ``options.at_step(Δt)`` (the scaled penalty and the tolerances of q̇, q̈ per
-        Δt kept), Newton's position tolerance raised by ``control.newton_share``.
+        Δt kept) of :func:`newton_options` (the tolerances raised by
+        ``control.newton_share``).
     control
         tolerance and bounds of the step size.
     stops
@@ -175,14 +197,7 @@ def integrate_adaptive(
     if not t_end > initial.t:
         raise ValueError(f"t_end = {t_end} must be after the initial time {initial.t}")
     targets = stop_times(stops, initial.t, t_end, control.dt_min)
-    newton_tol = max(options.position_tol, control.newton_share * control.tolerance)
-    raised = newton_tol / options.position_tol
-    options = replace(
-        options,
-        position_tol=newton_tol,
-        velocity_tol=raised * options.velocity_tol,
-        acceleration_tol=raised * options.acceleration_tol,
-    )
+    options = newton_options(options, control)
     rows: list[StepState] = [initial]
     #: RunStatistics' arrays: per accepted step a value (the Python loop) or per chunk an array
     columns: dict[str, list] = {name: [] for name in _KINDS}

@@ -345,7 +345,9 @@ def _halved(
     factorisations: int,
 ) -> tuple[StepState, StepReport]:
     """The step of size dt that failed (``failure``; ``factorisations`` made before it) taken
-    as two halves (:func:`_advance`)."""
+    as two halves (:func:`_advance`), the projections started from zero multipliers (a stalled
+    projection leaves its own behind, as :mod:`~.adaptive` does on a rejection)."""
+    tangent.forget_projections()
     middle, first = _advance(system, state, 0.5 * dt, options, tangent, depth + 1, accepted)
     end, second = _advance(system, middle, 0.5 * dt, options, tangent, depth + 1, accepted)
     return end, StepReport(

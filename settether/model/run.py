@@ -20,6 +20,7 @@ from settether.integrator import (
     consistent_initial_state,
     integrate,
     integrate_adaptive,
+    newton_options,
 )
 from settether.model.config import integrator_options, load_model_kernels, step_control
 from settether.model.initial import initial_configuration
@@ -123,8 +124,13 @@ def run(
                 progress(float(chunk.t[j]), k)
 
         if solver.adaptive:
+            control = step_control(scenario, system)
+            # the Newton tolerance of the steps, relative to L (the energy balance's bound)
+            statistics["newton_tolerance"] = (
+                newton_options(options, control).position_tol / scenario.tether.length
+            )
             result = integrate_adaptive(
-                system, state, solver.t_end, options, step_control(scenario, system),
+                system, state, solver.t_end, options, control,
                 stops=stop_times(scenario), observer=observe, accepted=accept,
                 record_stops=False, chunk_observer=observe_chunk, chunk_steps=CHUNK_STEPS,
             )  # fmt: skip
