@@ -5,8 +5,10 @@ Runs the scenario with fixed steps (its ``solver.dt``) and with ``solver.adaptiv
 ``--reference`` names the folder of such a run, e.g. one made by ``settether run
 set30-super-n6 --dt 0.0125 --set output.every=4 --out DIR``) prints per run: steps, mean Δt,
 Newton iterations and factorisations per step, rejected steps, CPU time (the process's own:
-the machine is shared) and its ratio to the fixed-step run's, and the contactor's largest
-distance from the reference over the stored times the two share (the output grid, m). Usage::
+the machine is shared) and its ratio to the fixed-step run's, the same of the wall time (the
+process's first run also loads the compiled code, ≈ 0.4 s: the reference's, unless it is
+given), and the contactor's largest distance from the reference over the stored times the two
+share (the output grid, m). Usage::
 
     python benchmarks/adaptive.py [--scenario set30-super-n6] [--tolerance 1e-6 4e-7]
                                   [--reference DIR] [--refine 4] [--t-end T]
@@ -24,9 +26,10 @@ from settether.results import load_result
 
 
 def timed(scenario):
-    started = time.process_time()
+    """The run of ``scenario``, its CPU and wall seconds."""
+    started, wall = time.process_time(), time.perf_counter()
     result = api.run(scenario, plots=False)
-    return result, time.process_time() - started
+    return result, time.process_time() - started, time.perf_counter() - wall
 
 
 def contactor_error(result, reference) -> float:
@@ -56,8 +59,8 @@ def main() -> None:
             api.load(args.scenario, [*overrides, f"solver.dt={dt}", f"output.every={every}"]),
             plots=False,
         )
-    fixed, fixed_cpu = timed(base)
-    runs = [("fixed", fixed, fixed_cpu)]
+    fixed, fixed_cpu, fixed_wall = timed(base)
+    runs = [("fixed", fixed, fixed_cpu, fixed_wall)]
     for tolerance in args.tolerance:
         scenario = api.load(
             args.scenario,
@@ -65,15 +68,17 @@ def main() -> None:
         )
         runs.append((f"adaptive {tolerance:g} m", *timed(scenario)))
     print(
-        "run | steps | mean dt (s) | it/step | fact/step | rejected | CPU (s) | ratio | error (m)"
+        "run | steps | mean dt (s) | it/step | fact/step | rejected | CPU (s) | ratio | "
+        "wall (s) | ratio | error (m)"
     )
-    for name, result, cpu in runs:
+    for name, result, cpu, wall in runs:
         stats = result.statistics
         mean_dt = stats.get("dt_mean", base.solver.dt)
         print(
             f"{name} | {result.steps} | {mean_dt:.4g} | {stats['iterations_per_step']:.3f} | "
             f"{stats['factorisations_per_1000_steps'] / 1000:.3f} | "
             f"{stats.get('rejected_steps', 0)} | {cpu:.1f} | {fixed_cpu / cpu:.2f} | "
+            f"{wall:.1f} | {fixed_wall / wall:.2f} | "
             f"{contactor_error(result, reference):.3g}"
         )
 

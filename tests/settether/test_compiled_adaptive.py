@@ -103,3 +103,23 @@ def test_the_compiled_step_data_are_the_drive_and_drag_of_the_python_step(overri
             drive.section_motion(scenario.spin, t), np.ravel(scenario.drag.force(t))
         ])  # fmt: skip
         np.testing.assert_array_equal(data(t), python)
+
+
+def test_an_interrupted_chunk_keeps_the_steps_observed(tmp_path):
+    """Ctrl-C (a KeyboardInterrupt in the progress callback) at the 7th accepted step, inside a
+    chunk of 20: the run keeps those 7 steps, their statistics and the file written so far."""
+    scenario = api.load("quick", [*OVERRIDES, "solver.t_end=5"])
+    whole = api.run(scenario, plots=False)
+    times = []
+
+    def interrupt(t, steps):
+        times.append(t)
+        if steps == 7:
+            raise KeyboardInterrupt
+
+    cut = api.run(scenario, progress=interrupt, out=tmp_path / "cut", plots=False)
+    assert cut.status == "interrupted" and cut.steps == 7 and len(times) == 7
+    assert cut.t_reached == times[-1] and cut.time[-1] == times[-1]
+    # the statistics are those of the first 7 steps of the whole run
+    assert whole.steps > 20 and cut.statistics["dt_max"] <= whole.statistics["dt_max"]
+    assert cut.statistics["dt_mean"] == pytest.approx(times[-1] / 7, rel=1e-12)
