@@ -25,6 +25,7 @@ from numba import njit
 from settether.integrator.compiled_step import (
     ChunkRows,
     CompiledStepper,
+    chunk_start,
     compiled_step,
     failure_of,
     step_powers,
@@ -93,10 +94,7 @@ def compiled_adaptive_steps(
     empty = middle[:0]
     t = t0
     for k in range(T.size):
-        if k == 0:
-            q_n, qd_n, qdd_n, lam_n = q0, qd0, qdd0, lam0
-        else:
-            q_n, qd_n, qdd_n, lam_n = Q[k - 1], QD[k - 1], QDD[k - 1], LAM[k - 1]
+        q_n, qd_n, qdd_n, lam_n = chunk_start(k, q0, qd0, qdd0, lam0, Q, QD, QDD, LAM)
         stop, proposal = stops[int(memory[0])], memory[1]
         wasted_iterations = wasted_factorisations = wasted_projections = 0.0
         rejected_error = rejected_newton = 0

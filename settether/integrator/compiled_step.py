@@ -40,6 +40,7 @@ __all__ = [
     "ChunkRows",
     "CompiledStepper",
     "NotBandedError",
+    "chunk_start",
     "compiled_step",
     "compiled_steps",
     "failure_of",
@@ -449,6 +450,14 @@ def step_powers(power_terms, work, n_q, n_c, qd_n, q, qd, qdd, lam, powers, midd
 
 
 @njit(cache=True)
+def chunk_start(k, q0, qd0, qdd0, lam0, Q, QD, QDD, LAM):
+    """The state step k of a chunk starts from: (q0, q̇0, q̈0, λ0) for k = 0, else row k − 1."""
+    if k == 0:
+        return q0, qd0, qdd0, lam0
+    return Q[k - 1], QD[k - 1], QDD[k - 1], LAM[k - 1]
+
+
+@njit(cache=True)
 def compiled_steps(
     evaluations, power_terms, pattern, work, tangent_state, tangent_dt, lapack, step_data,
     t0, q0, qd0, qdd0, lam0, dts, alpha, tolerances, limits,
@@ -464,10 +473,7 @@ def compiled_steps(
     middle = np.empty(n_q)
     time = t0
     for k in range(dts.size):
-        if k == 0:
-            q_n, qd_n, qdd_n, lam_n = q0, qd0, qdd0, lam0
-        else:
-            q_n, qd_n, qdd_n, lam_n = Q[k - 1], QD[k - 1], QDD[k - 1], LAM[k - 1]
+        q_n, qd_n, qdd_n, lam_n = chunk_start(k, q0, qd0, qdd0, lam0, Q, QD, QDD, LAM)
         time = time + dts[k]
         T[k] = time
         compiled_step(
