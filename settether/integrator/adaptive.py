@@ -196,6 +196,8 @@ def integrate_adaptive(
     """
     if not t_end > initial.t:
         raise ValueError(f"t_end = {t_end} must be after the initial time {initial.t}")
+    if chunk_steps < 1:
+        raise ValueError(f"chunk_steps = {chunk_steps} must be at least 1")
     targets = stop_times(stops, initial.t, t_end, control.dt_min)
     options = newton_options(options, control)
     rows: list[StepState] = [initial]

@@ -422,10 +422,10 @@ def integrate(
         ``"interrupted"`` on KeyboardInterrupt (in a step or in the observer). In every case
         the histories hold every recorded step up to the last one completed.
     """
-    if n_steps < 0 or observe_every < 1 or record_every < 0:
+    if n_steps < 0 or observe_every < 1 or record_every < 0 or chunk_steps < 1:
         raise ValueError(
             f"n_steps = {n_steps} and record_every = {record_every} must be >= 0, "
-            f"observe_every = {observe_every} >= 1"
+            f"observe_every = {observe_every} and chunk_steps = {chunk_steps} >= 1"
         )
     if t_end is not None and n_steps > 0:
         last = t_end - initial.t - (n_steps - 1) * options.dt

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from settether import api
-from settether.integrator import consistent_initial_state, integrate_adaptive
+from settether.integrator import consistent_initial_state, integrate, integrate_adaptive
 from settether.model import drive
 from settether.model.config import integrator_options, step_control
 from settether.model.run import build_system
@@ -123,3 +123,12 @@ def test_an_interrupted_chunk_keeps_the_steps_observed(tmp_path):
     # the statistics are those of the first 7 steps of the whole run
     assert whole.steps > 20 and cut.statistics["dt_max"] <= whole.statistics["dt_max"]
     assert cut.statistics["dt_mean"] == pytest.approx(times[-1] / 7, rel=1e-12)
+
+
+def test_a_chunk_of_no_steps_is_refused(case):
+    scenario, system, options, initial = case
+    control = step_control(scenario, system)
+    with pytest.raises(ValueError, match="chunk_steps = 0 must be at least 1"):
+        integrate_adaptive(system, initial, T_END, options, control, chunk_steps=0)
+    with pytest.raises(ValueError, match="chunk_steps = 0 >= 1"):
+        integrate(system, initial, 3, options, chunk_steps=0)
