@@ -572,6 +572,10 @@ class CompiledStepper:
             vector(plan.external_forces.size), vector(plan.damping_forces.size),
         )  # fmt: skip
         self._lapack = np.array([lapack_address("dgbtrf"), lapack_address("dgbtrs")])
+        if plan.step_data.size != lay.n_step:  # the function writes that many into s
+            raise ValueError(
+                f"the step data have {plan.step_data.size} values, the source layout {lay.n_step}"
+            )
         self._step_data = (plan.step_data.address, plan.step_data.parameters.copy())
         #: [factorisation valid, factorisations, back-off, fresh steps due]
         self._tangent_state = np.array([0, 0, 1, 0], dtype=np.int64)
