@@ -75,20 +75,26 @@ def test_chunked_error_controlled_steps_are_the_python_loops(case, chunk_steps):
 
 
 @pytest.mark.parametrize(
-    ("max_iterations", "reason"),
-    [(3, "Newton did not converge"), (30, "above the tolerance 1e-09 at the smallest step")],
+    ("max_iterations", "floor", "tolerance", "reason", "accepted"),
+    [
+        (3, 0.1, 1e-9, "Newton did not converge", 0),
+        (30, 0.1, 1e-9, "above the tolerance 1e-09 at the smallest step", 0),
+        (2, 0.05, 1e-3, "Newton did not converge", 2),  # inside the chunk
+    ],
 )
 def test_a_step_rejected_at_the_smallest_step_fails_as_in_the_python_loop(
-    case, max_iterations, reason
+    case, max_iterations, floor, tolerance, reason, accepted
 ):
-    """Δt_min = Δt_initial = 0.1 s: the first step, rejected by Newton (3 iterations allowed)
-    or for its error (a tolerance of 1e-9 m), is rejected at the floor."""
-    changes = {"dt_initial": 0.1, "dt_min": 0.1, "tolerance": 1e-9}
-    python, _ = run(case, None, max_iterations, **changes)
+    """Δt_min = Δt_initial: a step rejected by Newton (``max_iterations`` allowed) or for its
+    error, at the floor, ends the run after the same ``accepted`` steps in both loops."""
+    changes = {"dt_initial": floor, "dt_min": floor, "tolerance": tolerance}
+    python, python_states = run(case, None, max_iterations, **changes)
     compiled, states = run(case, 20, max_iterations, **changes)
-    assert python.status == compiled.status == "failed" and not states
+    assert python.status == compiled.status == "failed"
+    assert len(states) == len(python_states) == accepted
     assert str(compiled.failure) == str(python.failure)
-    assert reason in compiled.failure.reason and compiled.failure.dt == pytest.approx(0.1)
+    assert reason in compiled.failure.reason and compiled.failure.dt == pytest.approx(floor)
+    assert compiled.final.t == python.final.t == pytest.approx(accepted * floor)
 
 
 @pytest.mark.parametrize(
