@@ -14,6 +14,10 @@ elements) on the paper's supercritical case (set30-super-n6: L = 30 m spun up to
 - the floor of the FFRF step: one evaluation of the Newton residual's and of the tangent's
   kernels, one assembly and band LU of the tangent and one band solve, each timed (CPU) in
   isolation inside compiled loops, and the ratio step cost / floor;
+- the budget of the FFRF step: the least a step with its measured counts (Newton iterations,
+  factorisations, projection solves) can cost with every part at its isolated speed and
+  nothing else (:func:`_budget`; the projections' products with W, Φ_q and Φ_qᵀ timed as the
+  floor's parts are);
 - Newton iterations, factorisations and projection solves per step;
 - with ``--paper``: the wall time of ``settether run set30-super-n6`` (1500 s, plots off,
   results written) on both sides, and of 20,000 s runs of the same case on this code
@@ -94,6 +98,8 @@ def _per_step(model: str, size: int, steps: int) -> dict[str, float]:
             row[name] = float(stats[name]) / (1.0 if name == "iterations_per_step" else steps)
     if model == "ffrf":
         row.update(_floor(many))
+        if "part_weight_us" in row:
+            row["budget_us"] = _budget(row)
     return row
 
 
@@ -141,7 +147,27 @@ def _floor(scenario) -> dict[str, float]:
     }
     row = {name: _best_of(call, calls=1) / calls for name, call in timings.items()}
     row["floor_us"] = sum(row.values())
+    pattern, c = stepper._pattern, np.zeros(plan.layout.n_c)
+    parts = {
+        "part_weight_us": lambda: repeat["weight"](pattern, work, rhs, x, calls),
+        "part_jacobian_us": lambda: repeat["jacobian"](pattern, jacobian, rhs, c, x, calls),
+    }
+    row.update({name: _best_of(call, calls=1) / calls for name, call in parts.items()})
     return row
+
+
+def _budget(row: dict) -> float:
+    """The least a step with this row's counts can cost, µs: each part at its isolated speed
+    (:func:`_floor`) and nothing else: (Newton iterations + 1) residuals, per factorisation a
+    tangent evaluation, assembly and LU, (Newton iterations + projection iterations) solves,
+    and per projection iteration a product with W and with Φ_q and Φ_qᵀ."""
+    iterations, projections = row["iterations_per_step"], row["projection_iterations"]
+    return (
+        (iterations + 1.0) * row["floor_residual_us"]
+        + row["factorisations"] * (row["floor_tangent_us"] + row["floor_factorise_us"])
+        + (iterations + projections) * row["floor_solve_us"]
+        + projections * (row["part_weight_us"] + row["part_jacobian_us"])
+    )
 
 
 def _compiled_repeaters(cs) -> dict:
@@ -163,7 +189,21 @@ def _compiled_repeaters(cs) -> dict:
         for _ in range(count):
             cs._solve(work, sizes, lapack, rhs, x)
 
-    return {"evaluate": evaluate, "factorise": factorise, "solve": solve}
+    @njit
+    def weight(pattern, work, x, out, count):
+        for _ in range(count):
+            cs._weight_product(pattern[6], pattern[7], pattern[8], work[5], x, out)
+
+    @njit
+    def jacobian(pattern, values, x, c, y, count):
+        for _ in range(count):
+            cs._csr_product(pattern[0], pattern[1], values, x, c)
+            cs._csr_transpose_product(pattern[0], pattern[1], values, c, y)
+
+    return {
+        "evaluate": evaluate, "factorise": factorise, "solve": solve, "weight": weight,
+        "jacobian": jacobian,
+    }  # fmt: skip
 
 
 def _best_of(call, repeats: int = 5, calls: int = 200) -> float:
@@ -325,7 +365,7 @@ def _summarise(args, ours: list[dict], theirs: list[dict]) -> dict:
         merged = {**row, "us_per_step": min(times), "spread": max(times) / min(times) - 1.0}
         for key in (
             "floor_us", "floor_residual_us", "floor_tangent_us", "floor_factorise_us",
-            "floor_solve_us",
+            "floor_solve_us", "part_weight_us", "part_jacobian_us", "budget_us",
         ):  # fmt: skip
             if key in row:
                 merged[key] = best(ours, i, key)
@@ -361,7 +401,7 @@ def _print(report: dict) -> None:
     )
     header = (
         f"{'model':>5} {'n':>4} {'cpu us/st':>9} {'spread':>7} {'baseline':>9} {'speedup':>8}"
-        f" {'floor':>7} {'/floor':>7} {'Newton':>7} {'fact':>6} {'proj':>6}"
+        f" {'floor':>7} {'/floor':>7} {'budget':>7} {'Newton':>7} {'fact':>6} {'proj':>6}"
     )
     print(header)
     for r in report["rows"]:
@@ -370,6 +410,7 @@ def _print(report: dict) -> None:
             f" {r.get('baseline_us_per_step', float('nan')):>9.0f}"
             f" {r.get('speedup', float('nan')):>8.2f} {r.get('floor_us', float('nan')):>7.0f}"
             f" {r.get('over_floor', float('nan')):>7.2f}"
+            f" {r.get('budget_us', float('nan')):>7.0f}"
             f" {r.get('iterations_per_step', float('nan')):>7.2f}"
             f" {r.get('factorisations', float('nan')):>6.2f}"
             f" {r.get('projection_iterations', float('nan')):>6.2f}"
