@@ -75,6 +75,7 @@ from settether.integrator.ali3p import Observer, step, step_failure
 from settether.integrator.compiled_adaptive import AdaptiveChunk, AdaptiveStepper
 from settether.integrator.options import Ali3pOptions
 from settether.integrator.results import (
+    REPORT_KINDS,
     ConvergenceError,
     IntegrationResult,
     RunStatistics,
@@ -227,24 +228,25 @@ def integrate_adaptive(
                     _collect(columns, steps, kept)
                 if steps.failure is not None:
                     raise step_failure(state, steps.failure[4], steps.failure[:4])
-        for stop in [] if compiled is not None else targets:
-            lands = False
-            while not lands:
-                state, jerk, proposal, lands, row = _accepted_step(
-                    system, state, jerk, stop, proposal, options, control, tangent
-                )
-                completed += 1
-                report = row.pop("report")
-                for name in _REPORT_STATS:
-                    columns[name].append(getattr(report, name))
-                for name, value in row.items():
-                    columns[name].append(value)
-                if accepted is not None:
-                    accepted(state)
-                if observer is not None:
-                    observer(completed, state, report)
-            if record_stops:
-                rows.append(state)
+        else:
+            for stop in targets:
+                lands = False
+                while not lands:
+                    state, jerk, proposal, lands, row = _accepted_step(
+                        system, state, jerk, stop, proposal, options, control, tangent
+                    )
+                    completed += 1
+                    report = row.pop("report")
+                    for name in REPORT_KINDS:
+                        columns[name].append(getattr(report, name))
+                    for name, value in row.items():
+                        columns[name].append(value)
+                    if accepted is not None:
+                        accepted(state)
+                    if observer is not None:
+                        observer(completed, state, report)
+                if record_stops:
+                    rows.append(state)
     except ConvergenceError as error:
         status, failure = "failed", error.at_time(state.t)
     except KeyboardInterrupt:
@@ -342,7 +344,7 @@ def _accepted_step(
 def _collect(columns: dict[str, list], steps: AdaptiveChunk, kept: int) -> None:
     """Append the statistics of the first ``kept`` steps of ``steps`` to ``columns``."""
     chunk = steps.chunk
-    for name in _REPORT_STATS:
+    for name in REPORT_KINDS:
         values = np.zeros(kept, np.int64) if name == "halvings" else getattr(chunk, name)[:kept]
         columns[name].append(values)
     columns["step_sizes"].append(steps.dt[:kept])
@@ -351,14 +353,8 @@ def _collect(columns: dict[str, list], steps: AdaptiveChunk, kept: int) -> None:
     columns["rejected_newton"].append(steps.rejected_newton[:kept])
 
 
-#: RunStatistics arrays taken from the steps' reports (no error-controlled step is halved)
-_REPORT_STATS = (
-    "iterations", "factorisations", "projection_iterations", "halvings",
-    "constraint_residual", "velocity_residual", "acceleration_residual",
-)  # fmt: skip
 #: every per-step array of the RunStatistics of a run, and its dtype
 _KINDS = {
-    **dict.fromkeys(_REPORT_STATS[:4], np.int64), **dict.fromkeys(_REPORT_STATS[4:], float),
-    "step_sizes": float, "local_errors": float,
+    **REPORT_KINDS, "step_sizes": float, "local_errors": float,
     "rejected_error": np.int64, "rejected_newton": np.int64,
 }  # fmt: skip

@@ -60,6 +60,7 @@ from settether.integrator.compiled_step import FAILURES
 from settether.integrator.linalg import augmented_projection, factorise, max_abs, penalty_matrix
 from settether.integrator.options import SAME_STEP, Ali3pOptions
 from settether.integrator.results import (
+    REPORT_KINDS,
     ConvergenceError,
     IntegrationResult,
     RunStatistics,
@@ -169,8 +170,9 @@ def step(
         if Newton does not converge in ``options.max_iterations`` iterations, meets a
         non-finite value or a singular tangent, or a projection does not converge.
     """
-    if tangent.compiled_of(system) is not None:
-        return step_with_powers(system, state, dt, options, tangent, predictor=predictor)[:2]
+    compiled = tangent.compiled_of(system)
+    if compiled is not None:
+        return _compiled_step(compiled, state, dt, options, tangent, predictor)
     alpha = options.alpha
     h = 0.25 * dt * dt
     c1 = 2.0 / dt
@@ -286,26 +288,15 @@ def step_failure(state: StepState, dt: float, failed: tuple) -> ConvergenceError
     )
 
 
-def step_with_powers(
-    system: ConstrainedSystem,
-    state: StepState,
-    dt: float,
-    options: Ali3pOptions,
-    tangent: Tangent,
-    *,
-    predictor: np.ndarray | None = None,
-) -> tuple[StepState, StepReport, StepChunk | None]:
-    """:func:`step`, and for a system with a compiled step its one-step
-    :class:`~.results.StepChunk` (the powers of its energy balance; None otherwise), taken in
-    the same compiled call. Raises :class:`ConvergenceError` as :func:`step`."""
-    compiled = tangent.compiled_of(system)
-    if compiled is None:
-        return (*step(system, state, dt, options, tangent, predictor=predictor), None)
+def _compiled_step(
+    compiled, state: StepState, dt: float, options: Ali3pOptions, tangent: Tangent, predictor
+) -> tuple[StepState, StepReport]:
+    """:func:`step` through the system's compiled step (a one-step compiled chunk)."""
     chunk, failed = compiled.steps(state, np.array([dt]), options, predictor)
     tangent.factorisations = compiled.factorisations
     if failed is not None:
         raise step_failure(state, dt, failed[:4])
-    return chunk.state(0), chunk.report(0), chunk
+    return chunk.state(0), chunk.report(0)
 
 
 def _advance(
@@ -451,8 +442,7 @@ def integrate(
         lam_hist[rows] = state.lam
         rows += 1
 
-    int_stats = {name: np.zeros(n_steps, dtype=np.int64) for name in _INT_STATS}
-    float_stats = {name: np.zeros(n_steps) for name in _FLOAT_STATS}
+    report_stats = {name: np.zeros(n_steps, dtype=kind) for name, kind in REPORT_KINDS.items()}
     record(initial)
     recorded = 0  # step number of the last recorded state
     tangent = Tangent()
@@ -480,7 +470,7 @@ def integrate(
                 chunk, failed = compiled.steps(state, dts, options)
                 tangent.factorisations = compiled.factorisations
                 done = len(chunk)
-                for name, values in (int_stats | float_stats).items():
+                for name, values in report_stats.items():
                     if name != "halvings":  # no step of a chunk is halved
                         values[k - 1 : k - 1 + done] = getattr(chunk, name)
                 for j in range(done):
@@ -503,10 +493,8 @@ def integrate(
                     system, state, dt, options, tangent, 0, accepted, error,
                     tangent.factorisations - failed[4],
                 )  # fmt: skip
-            for name in _INT_STATS:
-                int_stats[name][k - 1] = getattr(report, name)
-            for name in _FLOAT_STATS:
-                float_stats[name][k - 1] = getattr(report, name)
+            for name, values in report_stats.items():
+                values[k - 1] = getattr(report, name)
             state, completed = new_state, k
             if record_every and k % record_every == 0:
                 record(state)
@@ -522,8 +510,7 @@ def integrate(
     if recorded != completed:
         record(state)
     stats = RunStatistics(
-        **{name: values[:completed] for name, values in int_stats.items()},
-        **{name: values[:completed] for name, values in float_stats.items()},
+        **{name: values[:completed] for name, values in report_stats.items()},
         wall_time=wall_time,
     )
     return IntegrationResult(
@@ -537,7 +524,3 @@ def integrate(
         failure=failure,
         stats=stats,
     )
-
-
-_INT_STATS = ("iterations", "factorisations", "projection_iterations", "halvings")
-_FLOAT_STATS = ("constraint_residual", "velocity_residual", "acceleration_residual")

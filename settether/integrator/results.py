@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Literal
 
 import numpy as np
 
 __all__ = [
+    "REPORT_KINDS",
     "ConvergenceError",
     "IntegrationResult",
     "RunStatistics",
@@ -59,6 +60,11 @@ class StepReport:
     velocity_residual: float
     #: max|Φ_q q̈ + Φ̇_q q̇ + Φ̇_t| after the acceleration projection
     acceleration_residual: float
+
+
+#: the fields of :class:`StepReport` and the dtypes of their per-step arrays in
+#: :class:`RunStatistics`
+REPORT_KINDS = {item.name: np.int64 if item.type == "int" else float for item in fields(StepReport)}
 
 
 @dataclass(frozen=True, kw_only=True)

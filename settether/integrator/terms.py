@@ -9,7 +9,7 @@ import scipy.sparse as sp
 
 from settether.integrator.system import ConstrainedSystem, FusedTerms
 
-__all__ = ["StepTerms", "csr"]
+__all__ = ["StepTerms", "csr", "protocol_tangent"]
 
 #: the names of the tangent's matrix terms (MODEL.md §5)
 TANGENT_TERMS = ("M", "dQ_dq", "dQ_dqd", "dMa_dq", "H")
@@ -18,6 +18,21 @@ TANGENT_TERMS = ("M", "dQ_dq", "dQ_dqd", "dMa_dq", "H")
 def csr(matrix: sp.spmatrix) -> sp.csr_matrix:
     """``matrix`` in CSR format (itself when it is already)."""
     return matrix if matrix.format == "csr" else matrix.tocsr()
+
+
+def protocol_tangent(
+    system: ConstrainedSystem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, t: float,
+    lam: np.ndarray,
+) -> dict[str, sp.spmatrix]:  # fmt: skip
+    """The tangent's matrices (:data:`TANGENT_TERMS`) from the protocol's separate callbacks."""
+    dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
+    return {
+        "M": system.mass(q),
+        "dQ_dq": dQ_dq,
+        "dQ_dqd": dQ_dqd,
+        "dMa_dq": system.mass_product_jacobian(q, qdd),
+        "H": system.constraint_hessian_product(q, t, lam),
+    }
 
 
 class StepTerms:
@@ -72,14 +87,7 @@ class StepTerms:
             for name, values in system.tangent_terms(q, qd, qdd, t, lam).items():
                 self._tangent[name].data[:] = values
             return self._tangent
-        dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
-        matrices = {
-            "M": system.mass(q),
-            "dQ_dq": dQ_dq,
-            "dQ_dqd": dQ_dqd,
-            "dMa_dq": system.mass_product_jacobian(q, qdd),
-            "H": system.constraint_hessian_product(q, t, lam),
-        }
+        matrices = protocol_tangent(system, q, qd, qdd, t, lam)
         if self.fused:
             self._tangent = {name: csr(matrix).copy() for name, matrix in matrices.items()}
             return self._tangent

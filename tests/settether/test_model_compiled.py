@@ -23,32 +23,19 @@ from settether.integrator import (
 from settether.integrator.compiled_step import CompiledStepper, NotBandedError, evaluate
 from settether.integrator.compiled_terms import CompiledTerms
 from settether.integrator.linalg import BandedLU
+from settether.integrator.terms import protocol_tangent
 from settether.model import run as run_module
-from settether.model.config import integrator_options
 from settether.model.layout import SECTION
-from settether.model.run import build_system
 from settether.model.run import run as model_run
 from tests.support.agreement import close
+from tests.support.cases import drag_kelvin_voigt
 
 
 @pytest.fixture(scope="module")
 def case():
-    # drag on (its Jacobian enters the tangent), Kelvin–Voigt damping, 3 substructures (two
-    # shared sections), spun up over 4 s so that the drive's time terms are nonzero
-    scenario = api.load(
-        "quick",
-        [
-            "ffrf.substructures=3",
-            "drag.enabled=true",
-            "drag.force_per_length=1e-3",
-            "damping.law='kelvin-voigt'",
-            "spin.ramp_time=4",
-            "solver.t_end=1",
-        ],
-    )
-    system, q0 = build_system(scenario)
-    options = integrator_options(scenario, system, q0)
-    return scenario, system, q0, options
+    # 3 substructures (two shared sections), spun up over 4 s so that the drive's time terms
+    # are nonzero
+    return drag_kelvin_voigt(3, "spin.ramp_time=4")
 
 
 def source_of(plan, q, qd, qdd, lam, t):
@@ -80,14 +67,7 @@ def test_plan_evaluations_equal_the_fused_terms(case):
     # the tangent's terms on their structural patterns: the dropped entries are zero here too
     d = np.zeros(plan.tangent.size)
     assert evaluate(tangent, s, d) == 0
-    dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
-    expected = {
-        "M": system.mass(q),
-        "dQ_dq": dQ_dq,
-        "dQ_dqd": dQ_dqd,
-        "dMa_dq": system.mass_product_jacobian(q, qdd),
-        "H": system.constraint_hessian_product(q, t, lam),
-    }
+    expected = protocol_tangent(system, q, qd, qdd, t, lam)
     for name, matrix in expected.items():
         term = plan.tangent_terms[name]
         values = d[term.offset : term.offset + term.nnz]

@@ -8,28 +8,15 @@ here their assembly into the global vectors and the CSR storage order of the mat
 import numpy as np
 import pytest
 
-from settether import api
 from settether.integrator import FusedTerms, Tangent, consistent_initial_state, step
-from settether.model.config import integrator_options
-from settether.model.run import build_system
+from settether.integrator.terms import protocol_tangent
 from tests.support.agreement import RTOL, close
+from tests.support.cases import drag_kelvin_voigt
 
 
 @pytest.fixture(scope="module")
 def system_and_state():
-    # drag on (its Jacobian enters the tangent), Kelvin–Voigt damping, 2 substructures
-    scenario = api.load(
-        "quick",
-        [
-            "ffrf.substructures=2",
-            "drag.enabled=true",
-            "drag.force_per_length=1e-3",
-            "damping.law='kelvin-voigt'",
-            "solver.t_end=1",
-        ],
-    )
-    system, q0 = build_system(scenario)
-    options = integrator_options(scenario, system, q0)
+    _, system, q0, options = drag_kelvin_voigt(2)
     rng = np.random.default_rng(7)
     q = q0 + 1e-3 * rng.standard_normal(q0.size)
     qd, qdd = rng.standard_normal(q0.size), rng.standard_normal(q0.size)
@@ -45,14 +32,7 @@ def test_fused_terms_equal_the_protocol_callbacks(system_and_state):
     close(Phi, system.constraints(q, t))
     close(jacobian, system.constraint_jacobian(q, t).data)
     terms = system.tangent_terms(q, qd, qdd, t, lam)
-    dQ_dq, dQ_dqd = system.force_jacobians(q, qd, t)
-    expected = {
-        "M": system.mass(q),
-        "dQ_dq": dQ_dq,
-        "dQ_dqd": dQ_dqd,
-        "dMa_dq": system.mass_product_jacobian(q, qdd),
-        "H": system.constraint_hessian_product(q, t, lam),
-    }
+    expected = protocol_tangent(system, q, qd, qdd, t, lam)
     assert terms.keys() == expected.keys()
     for name, matrix in expected.items():
         assert matrix.format == "csr"
